@@ -1,0 +1,1 @@
+"""roomgraph's HTTP service: a FastAPI adapter over :mod:`core`."""

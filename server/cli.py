@@ -1,0 +1,143 @@
+"""The ``roomgraph`` command line (SPEC §6).
+
+This module is the program's composition root: the one place allowed to reach every layer
+(``serve`` starts the service and the viewer). Errors in what the user typed or gave end as one
+sentence on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from core.hough import HoughGrid, fit_rectangle
+
+EXIT_BAD_INPUT = 2
+
+
+class UsageError(Exception):
+    """Bad input from the user: reported as one sentence, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def read_points_csv(path: Path) -> npt.NDArray[np.float64]:
+    """Points from a CSV of ``x,y`` rows [m]; a header row of names is skipped.
+
+    Raises
+    ------
+    UsageError
+        The file cannot be read, a row does not hold two numbers, or it holds no point.
+    """
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UsageError(f"cannot read {path}: {exc}") from None
+    rows: list[tuple[float, float]] = []
+    for number, row in enumerate(csv.reader(text.splitlines()), start=1):
+        cells = [c.strip() for c in row]
+        if not any(cells) or cells[0].startswith("#"):
+            continue
+        if len(cells) < 2:
+            raise UsageError(f"{path}:{number}: expected two columns x,y, got {row!r}")
+        try:
+            x, y = float(cells[0]), float(cells[1])
+        except ValueError:
+            if not rows and number == 1:  # a header
+                continue
+            raise UsageError(f"{path}:{number}: x,y must be numbers, got {row!r}") from None
+        rows.append((x, y))
+    if not rows:
+        raise UsageError(f"{path}: no points in the file")
+    return np.asarray(rows, dtype=np.float64)
+
+
+def _fit(args: argparse.Namespace) -> int:
+    points = read_points_csv(Path(args.points))
+    try:
+        auto = HoughGrid.for_points(
+            points, cell=args.cell, theta_step_deg=args.theta_step, band=args.band
+        )
+        limits = {
+            name: getattr(auto, name) if getattr(args, name) is None else getattr(args, name)
+            for name in ("width_min", "width_max", "height_min", "height_max")
+        }
+        grid = HoughGrid(
+            cell=args.cell,
+            theta_step_deg=args.theta_step,
+            theta_max_deg=args.theta_max,
+            width_step=args.width_step,
+            height_step=args.height_step,
+            band=args.band,
+            **limits,
+        )
+        fit = fit_rectangle(points, grid)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if args.canonical:
+        fit = fit.canonical()
+    json.dump({**fit.to_dict(), "grid": grid.to_dict()}, sys.stdout, indent=2)
+    sys.stdout.write("\n")
+    return 0
+
+
+def _serve(args: argparse.Namespace) -> int:
+    from server.serve import serve
+
+    return serve(host=args.host, port=args.port, viewer_port=args.viewer_port, db=args.db)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    parser = _Parser(prog="roomgraph", description=__doc__.splitlines()[0] if __doc__ else None)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    fit = sub.add_parser("fit", help="fit a rectangle to a CSV of x,y points [m]")
+    fit.add_argument("points", help="CSV file of x,y rows in metres")
+    fit.add_argument("--cell", type=float, default=0.05, help="cell size s [m] (0.05)")
+    fit.add_argument("--theta-step", type=float, default=1.0, help="orientation step [deg] (1)")
+    fit.add_argument("--theta-max", type=float, default=90.0, help="orientation span [deg] (90)")
+    for axis in ("width", "height"):
+        fit.add_argument(f"--{axis}-min", type=float, help=f"smallest {axis} [m] (4 cells)")
+        fit.add_argument(f"--{axis}-max", type=float, help=f"largest {axis} [m] (the extent)")
+        fit.add_argument(f"--{axis}-step", type=float, help=f"{axis} step [m] (one cell)")
+    fit.add_argument("--band", type=int, default=0, help="side tolerance [cells] (0: exact)")
+    fit.add_argument(
+        "--canonical", action="store_true", help="report theta in (-45, 45] deg, sides swapped"
+    )
+    fit.set_defaults(run=_fit)
+
+    serve = sub.add_parser("serve", help="start the HTTP service and the 3-D viewer")
+    serve.add_argument("--host", default="127.0.0.1")
+    serve.add_argument("--port", type=int, default=8000)
+    serve.add_argument("--viewer-port", type=int, default=8080)
+    serve.add_argument("--db", type=Path, default=None, help="plan database (SQLite) path")
+    serve.set_defaults(run=_serve)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    try:
+        args = build_parser().parse_args(argv)
+        status: int = args.run(args)
+    except UsageError as exc:
+        message = str(exc)
+        prefix = "" if message.startswith("roomgraph") else "roomgraph: "
+        sys.stderr.write(f"{prefix}{message}\n")
+        return EXIT_BAD_INPUT
+    return status
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,70 @@
+"""``roomgraph fit``: a CSV in, the fit as JSON out; bad input is one sentence and status 2."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from server.cli import main
+
+
+def _write_square(path: Path) -> None:
+    t = np.linspace(0.0, 1.0, 11)[:-1]
+    sides = [
+        (2 + 3 * t, np.full_like(t, 1.0)),
+        (np.full_like(t, 5.0), 1 + 2 * t),
+        (5 - 3 * t, np.full_like(t, 3.0)),
+        (np.full_like(t, 2.0), 3 - 2 * t),
+    ]
+    rows = ["x,y"] + [
+        f"{x + 0.012:.3f},{y + 0.013:.3f}" for xs, ys in sides for x, y in zip(xs, ys, strict=True)
+    ]
+    path.write_text("\n".join(rows) + "\n")
+
+
+def test_fit_prints_the_rectangle(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    csv = tmp_path / "room.csv"
+    _write_square(csv)
+    assert main(["fit", str(csv), "--cell", "0.05", "--theta-step", "5", "--canonical"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["width"] == pytest.approx(3.0, abs=0.051)
+    assert out["height"] == pytest.approx(2.0, abs=0.051)
+    assert out["x"] == pytest.approx(3.512, abs=0.05) and out["y"] == pytest.approx(2.013, abs=0.05)
+    assert out["theta"] == 0.0 and out["votes"] >= 40
+    assert out["grid"]["cell"] == 0.05
+
+
+@pytest.mark.parametrize(
+    ("content", "args", "message"),
+    [
+        (None, [], "cannot read"),
+        ("x,y\n", [], "no points"),
+        ("x,y\n1,2\n3\n", [], ":3: expected two columns"),
+        ("x,y\n1,2\n3,abc\n", [], ":3: x,y must be numbers"),
+        ("0,0\n1,0\n1,1\n", [], "at least 4 points"),
+        ("0,0\n1,0\n1,1\n0,1\n", ["--cell", "0"], "cell must be a positive"),
+        ("0,0\n1,0\n1,1\n0,1\n", ["--cell", "0.03", "--width-min", "0.5"], "not a multiple"),
+        ("0,0\n1,0\n1,1\n0,1\n", ["--cell", "abc"], "invalid float value"),
+        ("0,0\n1,0\n1,nan\n0,1\n", [], r"points\[2\] is not finite"),
+    ],
+)
+def test_bad_input_is_one_sentence_and_status_2(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    content: str | None,
+    args: list[str],
+    message: str,
+) -> None:
+    csv = tmp_path / "points.csv"
+    if content is not None:
+        csv.write_text(content)
+    assert main(["fit", str(csv), *args]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    err = captured.err.strip()
+    assert err.startswith("roomgraph") and "\n" not in err
+    assert re.search(message, err)
