@@ -15,6 +15,7 @@ from core.hough import (
     fit_rectangle,
     fit_rectangle_stats,
 )
+from core.scans import rectangle_scan
 
 Points = npt.NDArray[np.float64]
 
@@ -162,51 +163,6 @@ def test_perfect_outline_of_an_on_grid_rectangle(m: int, size_l: int, size_h: in
     assert min(fit.side_votes) == min(size_l, size_h) - 1
 
 
-def _sonar_scan(
-    rng: np.random.Generator,
-    width: float,
-    height: float,
-    theta: float,
-    centre: Points,
-    *,
-    multipath: float = 0.3,
-    clutter: float = 0.03,
-    fov: float = math.radians(30),
-) -> Points:
-    """Readings of a 30° sonar swept in 2° steps from four positions inside a rectangle.
-
-    A wall echoes only when its normal lies inside the beam, at the perpendicular range,
-    and the point is placed on the beam axis (the arcs of real sonar). Multipath points lie
-    behind the walls, clutter points inside the room.
-    """
-    points = []
-    half = np.array([width / 2, height / 2])
-    for _ in range(4):
-        pos = rng.uniform(-0.3, 0.3, 2) * half * 2
-        for bearing in np.radians(np.arange(0, 360, 2)):
-            axis = np.array([math.cos(bearing), math.sin(bearing)])
-            best = math.inf
-            for normal, dist in (
-                ((1, 0), half[0] - pos[0]),
-                ((-1, 0), half[0] + pos[0]),
-                ((0, 1), half[1] - pos[1]),
-                ((0, -1), half[1] + pos[1]),
-            ):
-                if math.acos(np.clip(axis @ normal, -1, 1)) <= fov / 2:
-                    best = min(best, dist)
-            if not math.isfinite(best):
-                continue
-            r = best * (1 + rng.normal(0, 0.01))
-            if rng.random() < multipath:
-                r *= rng.uniform(1.3, 2.0)
-            elif rng.random() < clutter:
-                r *= rng.uniform(0.2, 0.8)
-            points.append(pos + r * axis)
-    local = np.asarray(points)
-    c, s = math.cos(theta), math.sin(theta)
-    return np.asarray(local @ np.array([[c, s], [-s, c]]) + centre, dtype=np.float64)
-
-
 @pytest.mark.parametrize("band", [0, 1])
 def test_sonar_rooms_are_found(band: int) -> None:
     """30 random rooms (2.5-9 m, any θ) under a 30° beam, 1 % noise, multipath and clutter.
@@ -220,7 +176,7 @@ def test_sonar_rooms_are_found(band: int) -> None:
         width, height = rng.uniform(2.5, 9.0, 2)
         theta = rng.uniform(-math.pi / 4, math.pi / 4)
         centre = rng.uniform(-5, 5, 2)
-        pts = _sonar_scan(rng, width, height, theta, centre)
+        pts = rectangle_scan(rng, width, height, theta, centre)
         grid = HoughGrid.for_points(pts, cell=0.05, theta_step_deg=1.0, band=band)
         fit = fit_rectangle(pts, grid).canonical()
         size = (fit.width, fit.height)
