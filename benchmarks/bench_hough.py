@@ -44,7 +44,9 @@ def median_time(fn: Callable[[], object], repeat: int) -> float:
 
 def sample(points: int, width: float, height: float, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    pts = rectangle_scan(rng, width, height, math.radians(20), (1.3, -0.7), positions=12, step_deg=1.0)
+    pts = rectangle_scan(
+        rng, width, height, math.radians(20), (1.3, -0.7), positions=12, step_deg=1.0
+    )
     return pts[rng.choice(len(pts), size=points, replace=False)]
 
 

@@ -11,13 +11,17 @@ import argparse
 import csv
 import json
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
+from core.explorer import ExploreOptions, Explorer
+from core.floorplan import FloorPlan, PlanError, builtin_names, builtin_plan, load_plan
 from core.hough import HoughGrid, fit_rectangle
+from core.metrics import Truth, score_map
 
 EXIT_BAD_INPUT = 2
 
@@ -91,6 +95,70 @@ def _fit(args: argparse.Namespace) -> int:
     return 0
 
 
+def load_world_plan(world: str) -> FloorPlan:
+    """The floor plan named by ``world``: a built-in plan's name or a floor-plan JSON file.
+
+    Raises
+    ------
+    UsageError
+        No such plan or file, or a plan that breaks the rules (every problem listed).
+    """
+    if world in builtin_names():
+        return builtin_plan(world)
+    path = Path(world)
+    if path.suffix.lower() in (".yaml", ".yml"):
+        raise UsageError(f"{world}: occupancy-map worlds are not supported yet")
+    if not path.exists():
+        names = ", ".join(builtin_names())
+        raise UsageError(f"{world}: no such file, and not a built-in plan ({names})")
+    try:
+        return load_plan(path)
+    except PlanError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _explore(args: argparse.Namespace) -> int:
+    plan = load_world_plan(args.world)
+    if args.seed < 0:
+        raise UsageError(f"--seed must be a whole number >= 0, got {args.seed}")
+    try:
+        options = ExploreOptions(
+            seed=args.seed, anchors=not args.no_anchors, pose_correction=not args.no_pose_correction
+        )
+        explorer = Explorer.from_plan(plan, options)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    start = time.process_time()
+    events = explorer.run()
+    cpu = time.process_time() - start
+    result = explorer.map_dict()
+    score = score_map(result, Truth.from_plan(plan))
+    text = json.dumps(result, allow_nan=False, separators=(",", ":"))
+    if args.out:
+        out = Path(args.out)
+        tmp = out.with_name(out.name + ".tmp")
+        try:
+            tmp.write_text(text + "\n", encoding="utf-8")
+            tmp.replace(out)
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise UsageError(f"cannot write {out}: {exc}") from None
+    else:
+        sys.stdout.write(text + "\n")
+    errors = explorer.pose_errors()
+    centre = score.mean_centre_error
+    sys.stderr.write(
+        f"{plan.name}: rooms {len(score.matched)}/{len(result['rooms'])} matched of "
+        f"{len(plan.rooms)} true, "
+        f"doors {len(score.door_matches)}/{len(result['passages'])} matched of "
+        f"{len(plan.doors)} true, mean centre error "
+        f"{'n/a' if centre is None else f'{centre:.2f} m'}, final pose error "
+        f"{errors['corrected']:.2f} m (odometry {errors['odometry']:.2f} m), "
+        f"{events} events in {cpu:.1f} s CPU ({explorer.reason})\n"
+    )
+    return 0
+
+
 def _serve(args: argparse.Namespace) -> int:
     from server.serve import serve
 
@@ -116,6 +184,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--canonical", action="store_true", help="report theta in (-45, 45] deg, sides swapped"
     )
     fit.set_defaults(run=_fit)
+
+    explore = sub.add_parser("explore", help="explore a world and write its map JSON")
+    explore.add_argument("world", help="a built-in plan's name or a floor-plan JSON file")
+    explore.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    explore.add_argument("--no-anchors", action="store_true", help="place spaces by odometry")
+    explore.add_argument("--no-pose-correction", action="store_true", help="odometry only")
+    explore.add_argument("--out", help="write the map here instead of stdout")
+    explore.set_defaults(run=_explore)
 
     serve = sub.add_parser("serve", help="start the HTTP service and the 3-D viewer")
     serve.add_argument("--host", default="127.0.0.1")

@@ -1,0 +1,142 @@
+"""Pose correction by geometry: the robot's pose recomputed from sonar ranges to known walls.
+
+No filter: the robot aligns with a wall of the space it is in, measures how the distance to
+that wall changes as it drives along it (which gives its heading relative to the wall), then
+reads its front, rear and side sonars against the space's rectangle and recomputes its
+position by proportion between opposite walls (Pedrosa, Medeiros & Alsina). Readings that
+disagree with the rectangle by much (an obstacle, a door, a phantom) are left out.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from core.geometry import Pose2, wrap_angle
+from core.mapper import Space
+
+#: A reading is trusted when within this much of the expected range [m] …
+TOLERANCE = 0.35
+#: … plus this fraction of the expected range.
+TOLERANCE_FRAC = 0.10
+
+
+def heading_error_from_residuals(
+    along: npt.ArrayLike, residuals: npt.ArrayLike, *, min_samples: int = 5, min_span: float = 0.8
+) -> float | None:
+    """The heading error implied by a drift of the side range while driving along a wall.
+
+    With the wall on the robot's right, a heading error δ (true minus estimated, CCW)
+    makes the measured range grow by sin δ per metre driven, while the range expected from the
+    estimated pose stays constant.
+
+    Parameters
+    ----------
+    along : (N,) float, m
+        Distance driven, as odometry measures it.
+    residuals : (N,) float, m
+        Measured minus expected right-side range at each sample.
+    min_samples, min_span
+        Fewer samples, or a shorter stretch [m], give no estimate.
+
+    Returns
+    -------
+    float or None
+        δ [rad], or None when there is too little data.
+    """
+    s = np.asarray(along, dtype=np.float64)
+    e = np.asarray(residuals, dtype=np.float64)
+    if len(s) < min_samples or float(np.ptp(s)) < min_span:
+        return None
+    # Robust line: least squares, then again without the worst residuals.
+    keep = np.ones(len(s), dtype=bool)
+    slope = 0.0
+    for _ in range(2):
+        a = np.vstack([s[keep], np.ones(keep.sum())]).T
+        (slope, offset), *_ = np.linalg.lstsq(a, e[keep], rcond=None)
+        dev = np.abs(e - (slope * s + offset))
+        keep = dev <= max(0.03, float(np.quantile(dev, 0.8)))
+        if keep.sum() < min_samples:
+            break
+    return float(math.asin(float(np.clip(slope, -0.5, 0.5))))
+
+
+@dataclass(frozen=True)
+class Fix:
+    """A recomputed pose and what went into it."""
+
+    pose: Pose2
+    used_u: int  #: readings used along the space's u axis (0, 1 or 2)
+    used_v: int  #: readings used along v
+
+
+def _trusted(measured: float | None, expected: float) -> bool:
+    if measured is None or not math.isfinite(measured):
+        return False
+    return abs(measured - expected) <= TOLERANCE + TOLERANCE_FRAC * expected
+
+
+def position_by_proportion(
+    space: Space,
+    estimate: Pose2,
+    beams: Sequence[tuple[float, float | None]],
+) -> Fix:
+    """Recompute the position from ranges to the walls of ``space``.
+
+    Parameters
+    ----------
+    space : Space
+        The rectangle the robot is in (map frame).
+    estimate : Pose2
+        The robot's estimated pose (map frame), heading already corrected.
+    beams : sequence of (angle, distance)
+        For each sonar: its beam direction in the map frame [rad] and the distance from the
+        robot's centre to the echo along it [m] (range plus the mount offset), or None.
+
+    Returns
+    -------
+    Fix
+        Along each of the space's axes: with both opposite walls seen, the position that
+        splits the space's size in the ratio of the two distances; with one, the distance to
+        it; with none, the estimate as it was.
+    """
+    local = estimate.relative_to(space.pose)
+    half = {0: space.width / 2, 1: space.height / 2}
+    coord = [local.x, local.y]
+    new = list(coord)
+    used = [0, 0]
+    for axis in (0, 1):
+        plus = minus = None
+        for angle, dist in beams:
+            rel = wrap_angle(angle - space.theta - (math.pi / 2 if axis else 0.0))
+            if abs(rel) < math.radians(20):
+                sign = 1
+            elif abs(abs(rel) - math.pi) < math.radians(20):
+                sign = -1
+            else:
+                continue
+            if dist is None:
+                continue
+            d = dist * math.cos(rel if sign > 0 else rel - math.copysign(math.pi, rel))
+            expected = half[axis] - sign * coord[axis]
+            if not _trusted(d, expected):
+                continue
+            if sign > 0:
+                plus = d
+            else:
+                minus = d
+        if plus is not None and minus is not None:
+            new[axis] = -half[axis] + 2 * half[axis] * minus / (plus + minus)
+            used[axis] = 2
+        elif plus is not None:
+            new[axis] = half[axis] - plus
+            used[axis] = 1
+        elif minus is not None:
+            new[axis] = -half[axis] + minus
+            used[axis] = 1
+    pose = space.pose @ Pose2(new[0], new[1], local.theta)
+    return Fix(pose=pose, used_u=used[0], used_v=used[1])

@@ -1,0 +1,1047 @@
+"""Breadth-first exploration of a floor: the paper's method as a sequence of events.
+
+The robot explores the space it is in (sonar sweeps from several positions, a rectangle fit,
+then a loop along the walls that finds the passages and corrects its pose), goes through one
+unexplored passage, explores the space behind it, and so on, breadth first, until no passage
+is left. :class:`Explorer` runs this one :class:`~core.events.Event` at a time.
+
+What the robot knows and what the simulator knows are kept apart: the mapper sees only
+odometry and sonar ranges; the true pose (``world``) is used to simulate them, to keep the
+robot from driving into walls it has not mapped (as a real robot's bumpers and local obstacle
+avoidance would), and to report errors.
+
+Frames: the mapper works in a frame that starts equal to ``odom``; the map frame of the
+output is that frame moved to the first space's centre (fixed once that space is explored).
+Event payloads give the true pose in ``world``, odometry in ``odom`` and everything the
+mapper believes in ``map``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Generator, Iterator
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from core.correction import heading_error_from_residuals, position_by_proportion
+from core.doors import find_openings
+from core.events import Event, EventKind
+from core.floorplan import FloorPlan
+from core.geometry import Pose2, wrap_angle
+from core.hough import HoughGrid, fit_rectangle
+from core.mapper import WALLS, HybridMap, Passage, Space, anchor_delta, place_passage
+from core.robot import OdometryModel, Robot, RobotState
+from core.sonar import SonarModel, SonarSpec, rotating_sonar, simulate_scan, six_sonar_ring
+from core.world import World
+
+FloatArray = npt.NDArray[np.float64]
+Opening = tuple[str, FloatArray, float]
+
+# Ring indices of the default six-sonar ring (core.sonar.six_sonar_ring).
+FRONT, FRONT_LEFT, LEFT, REAR, RIGHT, FRONT_RIGHT = range(6)
+#: Openings wider than this are a wall out of sight, not a door [m].
+MAX_DOOR_WIDTH = 2.5
+
+
+@dataclass(frozen=True)
+class ExploreOptions:
+    """Settings of one exploration; the same options and seed replay it bit for bit.
+
+    Parameters
+    ----------
+    seed : int
+        Seed of every random draw (sonar, odometry, choice of scan positions).
+    anchors : bool
+        Place each new space so that the passage it was entered through has one position.
+    pose_correction : bool
+        Recompute the pose against the walls of the current space.
+    sonar_noise : float
+        Range noise as a fraction of the range.
+    multipath : float
+        Probability that a firing without an echo returns a phantom.
+    odometry_noise : float
+        Scale on every odometry error of the default Pioneer-like model (0: perfect).
+    max_events : int
+        Step budget: the exploration stops after this many events.
+    scan_positions : int
+        Sweeps per space after the first, each from a random collision-free position.
+    cell, theta_step_deg, band
+        The Hough grid of the space fits [m, deg, cells].
+    follow_distance : float
+        Distance from the walls the robot keeps while following them [m].
+    wall_gap : float
+        Thickness assumed for the wall between two spaces when anchoring [m].
+    robot_radius : float
+        The robot's radius [m]; narrower passages are not driven through.
+    max_range : float
+        The sonars' maximum range [m].
+    """
+
+    seed: int = 0
+    anchors: bool = True
+    pose_correction: bool = True
+    sonar_noise: float = 0.01
+    multipath: float = 0.3
+    odometry_noise: float = 1.0
+    max_events: int = 200_000
+    scan_positions: int = 3
+    cell: float = 0.05
+    theta_step_deg: float = 1.0
+    band: int = 1
+    follow_distance: float = 0.6
+    wall_gap: float = 0.1
+    robot_radius: float = 0.25
+    max_range: float = 5.0
+
+    def __post_init__(self) -> None:
+        for name in ("anchors", "pose_correction"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed must be a whole number >= 0, got {self.seed!r}")
+        checks = {
+            "sonar_noise": (0.0, 0.5),
+            "multipath": (0.0, 1.0),
+            "odometry_noise": (0.0, 10.0),
+            "cell": (0.005, 1.0),
+            "theta_step_deg": (0.1, 45.0),
+            "follow_distance": (0.35, 2.0),
+            "wall_gap": (0.0, 0.5),
+            "robot_radius": (0.05, 1.0),
+            "max_range": (1.0, 20.0),
+        }
+        for name, (lo, hi) in checks.items():
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ValueError(f"{name} must be a number, got {value!r}")
+            if not (math.isfinite(value) and lo <= value <= hi):
+                raise ValueError(f"{name} must be in [{lo}, {hi}], got {value!r}")
+        for name, lo, hi in (
+            ("max_events", 1, 10_000_000),
+            ("scan_positions", 0, 20),
+            ("band", 0, 10),
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+                raise ValueError(f"{name} must be a whole number in [{lo}, {hi}], got {value!r}")
+
+    def odometry_model(self) -> OdometryModel:
+        """The Pioneer-like odometry model with every error scaled by ``odometry_noise``."""
+        base = OdometryModel()
+        k = self.odometry_noise
+        return OdometryModel(
+            scale_error=base.scale_error * k,
+            heading_drift=base.heading_drift * k,
+            turn_scale_error=base.turn_scale_error * k,
+            distance_noise=base.distance_noise * k,
+            heading_noise=base.heading_noise * k,
+            turn_noise=base.turn_noise * k,
+        )
+
+    def sonar_model(self) -> SonarModel:
+        """The sonar model with this noise and multipath rate."""
+        return SonarModel(noise_frac=self.sonar_noise, multipath_prob=self.multipath)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready fields."""
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+@dataclass
+class _Trajectory:
+    distance: list[float] = field(default_factory=list)
+    true: list[tuple[float, float, float]] = field(default_factory=list)
+    odom: list[tuple[float, float, float]] = field(default_factory=list)
+    estimate: list[tuple[float, float, float]] = field(default_factory=list)
+
+
+def _pose_tuple(p: Pose2) -> tuple[float, float, float]:
+    return (p.x, p.y, p.theta)
+
+
+class Explorer:
+    """The exploration of one world, stepped one event at a time.
+
+    Parameters
+    ----------
+    world : World
+        What the sonar sees and the robot bumps into.
+    start : Pose2
+        The robot's true start pose (world frame).
+    options : ExploreOptions
+    name : str
+        For messages and the map's metadata.
+
+    Examples
+    --------
+    >>> explorer = Explorer.from_plan(builtin_plan("empty_room"), ExploreOptions(seed=1))
+    >>> while explorer.step() is not None:
+    ...     pass
+    >>> explorer.map_dict()["rooms"][0]["width"]  # doctest: +SKIP
+    9.95
+    """
+
+    def __init__(
+        self, world: World, start: Pose2, options: ExploreOptions | None = None, name: str = ""
+    ) -> None:
+        if not isinstance(world, World):
+            raise ValueError(f"world must be a World, got {type(world).__name__}")
+        self.options = ExploreOptions() if options is None else options
+        if not isinstance(self.options, ExploreOptions):
+            raise ValueError(f"options must be ExploreOptions, got {type(options).__name__}")
+        self.world = world
+        self.name = name
+        opts = self.options
+        streams = np.random.SeedSequence(opts.seed).spawn(3)
+        self._motion_rng = np.random.default_rng(streams[0])
+        self._sonar_rng = np.random.default_rng(streams[1])
+        self._plan_rng = np.random.default_rng(streams[2])
+        self.robot = Robot(world, radius=opts.robot_radius, odometry=opts.odometry_model())
+        self.state: RobotState = self.robot.start(start)
+        self.ring: tuple[SonarSpec, ...] = six_sonar_ring(max_range=opts.max_range)
+        self.sweep: tuple[SonarSpec, ...] = rotating_sonar(2.0, max_range=opts.max_range)
+        self.sonar_model = opts.sonar_model()
+        self.estimate = Pose2.identity()  # the mapper's belief, in its own frame
+        self.map = HybridMap()
+        self.phase = "start"
+        self.current: int | None = None
+        self.seq = 0
+        self.done = False
+        self.reason: str | None = None
+        self.counters = {
+            "sweeps": 0,
+            "ring_firings": 0,
+            "fits": 0,
+            "corrections": 0,
+            "collisions": 0,
+            "traversals": 0,
+        }
+        self._origin = np.zeros(2)  # first space's centre in the mapper's frame
+        self._origin_fixed = False
+        self._queue: deque[int] = deque()
+        self._trajectory = _Trajectory()
+        self._record()
+        self._events = self._run()
+
+    @classmethod
+    def from_plan(cls, plan: FloorPlan, options: ExploreOptions | None = None) -> Explorer:
+        """An exploration of a floor plan, starting at its ``start`` pose."""
+        return cls(World.from_plan(plan), plan.start, options, name=plan.name)
+
+    # ---- stepping ---------------------------------------------------------------------------
+
+    def step(self) -> Event | None:
+        """The next event, or None once the exploration is done."""
+        if self.done:
+            return None
+        if self.seq >= self.options.max_events:
+            self.done = True
+            self.reason = "budget"
+            return None
+        try:
+            return next(self._events)
+        except StopIteration:
+            self.done = True
+            return None
+
+    def run(self) -> int:
+        """Step to the end; returns the number of events."""
+        while self.step() is not None:
+            pass
+        return self.seq
+
+    # ---- frames and reports -----------------------------------------------------------------
+
+    @property
+    def map_frame(self) -> Pose2:
+        """The map frame in the mapper's frame (a translation to the first space's centre)."""
+        return Pose2(float(self._origin[0]), float(self._origin[1]), 0.0)
+
+    @property
+    def map_to_world(self) -> Pose2:
+        """The map frame in the world frame: only the simulator knows it."""
+        return self.state.odom_origin @ self.map_frame
+
+    def _to_map(self, pose: Pose2) -> Pose2:
+        return self.map_frame.inverse() @ pose
+
+    def _points_to_map(self, points: FloatArray) -> FloatArray:
+        return np.asarray(points - self._origin, dtype=np.float64)
+
+    def corrected_pose(self) -> Pose2:
+        """Where the mapper believes the robot is, in the map frame."""
+        return self._to_map(self.estimate)
+
+    def pose_errors(self) -> dict[str, float]:
+        """Position errors [m] of odometry and of the corrected pose against the truth."""
+        true = self.state.true
+        odom = self.state.odom_in_world
+        corrected = self.map_to_world @ self.corrected_pose()
+        return {"odometry": true.distance_to(odom), "corrected": true.distance_to(corrected)}
+
+    def snapshot(self) -> dict[str, Any]:
+        """The whole current state, JSON-ready."""
+        return {
+            "phase": self.phase,
+            "space": self.current,
+            "done": self.done,
+            "reason": self.reason,
+            "seq": self.seq,
+            "poses": {
+                "true": self.state.true.to_dict(),
+                "odom": self.state.odom.to_dict(),
+                "corrected": self.corrected_pose().to_dict(),
+            },
+            "pose_error": self.pose_errors(),
+            "distance": self.state.travelled,
+            "counters": {
+                **self.counters,
+                "spaces": len(self.map.spaces),
+                "passages": len(self.map.passages),
+                "events": self.seq,
+            },
+            "map": self.map_dict(),
+        }
+
+    def map_dict(self) -> dict[str, Any]:
+        """The map of SPEC §5, with the trajectory and counters."""
+        frame = self.map_frame.inverse()
+        traj = self._trajectory
+        return {
+            "format": "roomgraph.map/1",
+            "name": self.name,
+            **self.map.to_dict(frame),
+            "map_to_world": self.map_to_world.to_dict(),
+            "odom_to_world": self.state.odom_origin.to_dict(),
+            "options": self.options.to_dict(),
+            "trajectory": {
+                "distance": list(traj.distance),
+                "true": [list(p) for p in traj.true],
+                "odom": [list(p) for p in traj.odom],
+                "corrected": [
+                    [x - float(self._origin[0]), y - float(self._origin[1]), t]
+                    for x, y, t in traj.estimate
+                ],
+            },
+            "stats": {
+                "events": self.seq,
+                "distance": self.state.travelled,
+                "done": self.done,
+                "reason": self.reason,
+                **self.counters,
+            },
+        }
+
+    # ---- events -----------------------------------------------------------------------------
+
+    def _event(self, kind: EventKind, data: dict[str, Any]) -> Event:
+        event = Event(self.seq, kind, data)
+        self.seq += 1
+        return event
+
+    def _pose_event(self) -> Event:
+        return self._event(
+            "pose",
+            {
+                "true": self.state.true.to_dict(),
+                "odom": self.state.odom.to_dict(),
+                "corrected": self.corrected_pose().to_dict(),
+                "distance": self.state.travelled,
+                "space": self.current,
+            },
+        )
+
+    def _phase(self, phase: str, **extra: Any) -> Event:
+        self.phase = phase
+        return self._event("phase", {"phase": phase, "space": self.current, **extra})
+
+    def _record(self) -> None:
+        t = self._trajectory
+        t.distance.append(self.state.travelled)
+        t.true.append(_pose_tuple(self.state.true))
+        t.odom.append(_pose_tuple(self.state.odom))
+        t.estimate.append(_pose_tuple(self.estimate))
+
+    # ---- sensing ----------------------------------------------------------------------------
+
+    def _fire(self, sonars: tuple[SonarSpec, ...], label: str) -> tuple[FloatArray, Event]:
+        """Fire ``sonars``; returns their ranges (inf: no echo) and the readings event."""
+        scan = simulate_scan(self.world, self.state.true, sonars, self._sonar_rng, self.sonar_model)
+        ranges = scan.ranges
+        hit = np.isfinite(ranges)
+        est_points = self._beam_points(sonars, ranges)
+        event = self._event(
+            "readings",
+            {
+                "sonars": label,
+                "pose": self.corrected_pose().to_dict(),
+                "ranges": [float(r) if np.isfinite(r) else None for r in ranges],
+                "points": self._points_to_map(est_points[hit]).round(4).tolist(),
+                "true_points": scan.points().round(4).tolist(),
+                "space": self.current,
+            },
+        )
+        return ranges, event
+
+    def _beam_points(self, sonars: tuple[SonarSpec, ...], ranges: FloatArray) -> FloatArray:
+        """Every reading as a point on its beam axis, seen from the estimate (inf rows kept)."""
+        mx = np.array([s.x for s in sonars])
+        my = np.array([s.y for s in sonars])
+        yaw = np.array([s.yaw for s in sonars])
+        est = self.estimate
+        c, s = math.cos(est.theta), math.sin(est.theta)
+        ox = est.x + c * mx - s * my
+        oy = est.y + s * mx + c * my
+        a = est.theta + yaw
+        r = np.where(np.isfinite(ranges), ranges, np.nan)
+        return np.stack([ox + r * np.cos(a), oy + r * np.sin(a)], axis=1)
+
+    def _beam_dirs(
+        self, sonars: tuple[SonarSpec, ...], ranges: FloatArray
+    ) -> list[tuple[float, float | None]]:
+        """(direction in the mapper's frame, distance from the robot's centre) per reading."""
+        out: list[tuple[float, float | None]] = []
+        for spec, r in zip(sonars, ranges, strict=True):
+            along = spec.x * math.cos(spec.yaw) + spec.y * math.sin(spec.yaw)
+            dist = float(r) + along if np.isfinite(r) else None
+            out.append((self.estimate.theta + spec.yaw, dist))
+        return out
+
+    # ---- motion -----------------------------------------------------------------------------
+
+    def _apply_odometry(self, before: RobotState) -> None:
+        delta = before.odom.inverse() @ self.state.odom
+        self.estimate = self.estimate @ delta
+        if self.state.collided:
+            self.counters["collisions"] += 1
+        self._record()
+
+    def _turn(self, angle: float) -> Iterator[Event]:
+        if abs(angle) < 1e-9:
+            return
+        before = self.state
+        self.state = self.robot.rotate(self.state, angle, self._motion_rng)
+        self._apply_odometry(before)
+        yield self._pose_event()
+
+    def _drive(self, distance: float, chunk: float = 0.25, sense: bool = True) -> Iterator[Event]:
+        """Drive straight in chunks, firing the ring after each; stops at contact."""
+        n = max(1, math.ceil(abs(distance) / chunk))
+        for _ in range(n):
+            before = self.state
+            self.state = self.robot.translate(self.state, distance / n, self._motion_rng)
+            self._apply_odometry(before)
+            yield self._pose_event()
+            if sense:
+                self.counters["ring_firings"] += 1
+                _, event = self._fire(self.ring, "ring")
+                yield event
+            if self.state.collided:
+                return
+
+    def _true_of(self, points: FloatArray) -> FloatArray:
+        """Mapper-frame points where they truly are, given the current pose error."""
+        return (self.state.true @ self.estimate.inverse()).apply(points)
+
+    def _segment_free(self, a: FloatArray, b: FloatArray, clearance: float = 0.08) -> bool:
+        """Whether the robot can drive from ``a`` to ``b`` (mapper frame) without contact."""
+        length = float(np.hypot(*(b - a)))
+        n = max(2, math.ceil(length / 0.05) + 1)
+        line = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+        hits = self.world.collides_many(self._true_of(line), self.options.robot_radius + clearance)
+        return not bool(hits.any())
+
+    def _go_straight(self, target: FloatArray) -> Iterator[Event]:
+        dx, dy = target - self.estimate.xy
+        dist = math.hypot(dx, dy)
+        if dist < 0.02:
+            return
+        yield from self._turn(wrap_angle(math.atan2(dy, dx) - self.estimate.theta))
+        yield from self._drive(dist)
+
+    def _go_through(self, target: FloatArray, space: Space | None) -> Iterator[Event]:
+        """Drive to ``target`` in legs of at most 2.5 m, fixing the pose after each."""
+        while True:
+            offset = target - self.estimate.xy
+            dist = float(np.hypot(*offset))
+            if dist <= 2.5 or space is None or not self.options.pose_correction:
+                yield from self._go_straight(target)
+                return
+            yield from self._go_straight(self.estimate.xy + offset * (2.0 / dist))
+            if self.state.collided:
+                return
+            yield from self._relocalize(space, "leg")
+
+    def _relocalize(self, space: Space, reason: str) -> Iterator[Event]:
+        """Correct the whole pose from one sweep matched against ``space``'s walls.
+
+        The sweep's points are fitted with the Hough transform at the space's own size and
+        within ±5° of its orientation; the difference between that rectangle and the mapped
+        one is the pose error. An axis on which neither wall was seen is left as it was.
+        """
+        if not self.options.pose_correction:
+            return
+        self.counters["sweeps"] += 1
+        ranges, event = self._fire(self.sweep, "sweep")
+        yield event
+        pts = self._beam_points(self.sweep, ranges)[np.isfinite(ranges)]
+        if len(pts) < 8:
+            return
+        cell = self.options.cell
+        base = space.theta - math.radians(5.0)
+        local = Pose2(0.0, 0.0, -base).apply(pts)
+        w = round(space.width / cell) * cell
+        h = round(space.height / cell) * cell
+        grid = HoughGrid(
+            cell=cell,
+            theta_step_deg=0.5,
+            theta_max_deg=10.0,
+            width_min=w,
+            width_max=w,
+            height_min=h,
+            height_max=h,
+            band=self.options.band,
+        )
+        try:
+            fit = fit_rectangle(local, grid)
+        except ValueError:
+            return
+        left, right, bottom, top = fit.side_votes
+        need = 4
+        seen_u = left >= need or right >= need
+        seen_v = bottom >= need or top >= need
+        if not (seen_u or seen_v):
+            return
+        seen = Pose2(0.0, 0.0, base) @ Pose2(fit.x, fit.y, fit.theta)  # as this sweep saw it
+        # The rectangle's angle may come out a quarter turn off; take the one nearest.
+        turn = round(wrap_angle(space.theta - seen.theta) / (math.pi / 2)) * (math.pi / 2)
+        seen = seen @ Pose2(0.0, 0.0, turn)
+        correction = space.pose @ seen.inverse()
+        fixed = correction @ self.estimate
+        # Keep the old estimate along an axis of the space no wall pinned.
+        rel_old = self.estimate.relative_to(space.pose)
+        rel_new = fixed.relative_to(space.pose)
+        swap = abs(math.remainder(turn, math.pi)) > 1e-9
+        pin_u, pin_v = (seen_v, seen_u) if swap else (seen_u, seen_v)
+        rel = Pose2(
+            rel_new.x if pin_u else rel_old.x, rel_new.y if pin_v else rel_old.y, rel_new.theta
+        )
+        if rel.distance_to(rel_old) > 1.5:
+            return  # not believable: keep the estimate
+        before = self.estimate
+        self.estimate = space.pose @ rel
+        yield self._correction_event(before, reason)
+
+    def _go_to(
+        self, target: FloatArray, space: Space | None = None
+    ) -> Generator[Event, None, bool]:
+        """Drive to ``target`` (mapper frame), around obstacles through waypoints of ``space``.
+
+        Returns (as the generator's value) whether the robot got within 0.15 m of it.
+        """
+        here = self.estimate.xy
+        path = [target]
+        if not self._segment_free(here, target) and space is not None:
+            path = self._plan(here, target, space) or [target]
+        for waypoint in path:
+            yield from self._go_through(np.asarray(waypoint), space)
+            if self.state.collided:
+                yield from self._drive(-0.2, sense=False)
+                return False
+        return bool(np.hypot(*(self.estimate.xy - target)) < 0.15)
+
+    def _plan(self, start: FloatArray, goal: FloatArray, space: Space) -> list[FloatArray] | None:
+        """A shortest waypoint path inside ``space`` (centre, inner corners, wall midpoints)."""
+        nodes = [start, goal, np.array([space.x, space.y])]
+        for fu in (-1.0, -0.5, 0.0, 0.5, 1.0):
+            for fv in (-1.0, -0.5, 0.0, 0.5, 1.0):
+                u = fu * max(space.width / 2 - 0.7, 0.0)
+                v = fv * max(space.height / 2 - 0.7, 0.0)
+                nodes.append(space.pose.apply(np.array([u, v])))
+        n = len(nodes)
+        dist = np.full(n, np.inf)
+        dist[0] = 0.0
+        prev = [-1] * n
+        done = [False] * n
+        edges: dict[tuple[int, int], bool] = {}
+        for _ in range(n):
+            k = min((i for i in range(n) if not done[i]), key=lambda i: dist[i], default=-1)
+            if k < 0 or not math.isfinite(dist[k]):
+                break
+            done[k] = True
+            if k == 1:
+                break
+            for j in range(n):
+                if done[j]:
+                    continue
+                key = (min(k, j), max(k, j))
+                if key not in edges:
+                    edges[key] = self._segment_free(nodes[k], nodes[j])
+                if edges[key]:
+                    d = dist[k] + float(np.hypot(*(nodes[j] - nodes[k])))
+                    if d < dist[j]:
+                        dist[j], prev[j] = d, k
+        if not math.isfinite(dist[1]):
+            return None
+        path, k = [], 1
+        while k > 0:
+            path.append(nodes[k])
+            k = prev[k]
+        return path[::-1]
+
+    # ---- fitting ----------------------------------------------------------------------------
+
+    def _fit(
+        self, points: list[FloatArray], space_id: int, near: float | None = None
+    ) -> Space | None:
+        """Fit the space's rectangle; with ``near`` [rad], within ±3° of that orientation."""
+        pts = np.concatenate(points) if points else np.zeros((0, 2))
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        if len(pts) < 8:
+            return None
+        opts = self.options
+        base = 0.0 if near is None else near - math.radians(3.0)
+        local = Pose2(0.0, 0.0, -base).apply(pts) if near is not None else pts
+        grid = HoughGrid.for_points(
+            local,
+            cell=opts.cell,
+            theta_step_deg=opts.theta_step_deg if near is None else 0.5,
+            band=opts.band,
+            min_size=1.0,
+            max_size=min(40.0, 2 * opts.max_range + 4.0),
+        )
+        if near is not None:
+            grid = replace(grid, theta_max_deg=6.0)
+        self.counters["fits"] += 1
+        fit = fit_rectangle(local, grid)
+        if near is not None:
+            seen = Pose2(0.0, 0.0, base) @ Pose2(fit.x, fit.y, fit.theta)
+            fit = replace(fit, x=seen.x, y=seen.y, theta=seen.theta)
+        return Space.from_fit(space_id, fit)
+
+    def _room_event(self, space: Space, final: bool) -> Event:
+        return self._event(
+            "room_fitted",
+            {"room": space.to_dict(self.map_frame.inverse()), "final": final, "space": space.id},
+        )
+
+    # ---- pose correction --------------------------------------------------------------------
+
+    def _correct_position(self, space: Space, ranges: FloatArray, reason: str) -> Event | None:
+        """Recompute the position from one ring firing against ``space``."""
+        before = self.estimate
+        fix = position_by_proportion(space, before, self._beam_dirs(self.ring, ranges))
+        if fix.used_u == 0 and fix.used_v == 0:
+            return None
+        self.estimate = fix.pose
+        return self._correction_event(before, reason)
+
+    def _correction_event(self, before: Pose2, reason: str) -> Event:
+        self.counters["corrections"] += 1
+        to_world = self.state.odom_origin
+        true = self.state.true
+        event = self._event(
+            "pose_corrected",
+            {
+                "reason": reason,
+                "before": self._to_map(before).to_dict(),
+                "after": self.corrected_pose().to_dict(),
+                "error_before": true.distance_to(to_world @ before),
+                "error_after": true.distance_to(to_world @ self.estimate),
+                "space": self.current,
+            },
+        )
+        self._trajectory.estimate[-1] = _pose_tuple(self.estimate)
+        return event
+
+    def _align(self, space: Space) -> Iterator[Event]:
+        """Turn to the space axis nearest the current heading."""
+        rel = wrap_angle(self.estimate.theta - space.theta)
+        target = round(rel / (math.pi / 2)) * (math.pi / 2)
+        yield from self._turn(wrap_angle(target - rel))
+
+    # ---- one space --------------------------------------------------------------------------
+
+    def _sweep(self, points: list[FloatArray]) -> Iterator[Event]:
+        self.counters["sweeps"] += 1
+        ranges, event = self._fire(self.sweep, "sweep")
+        pts = self._beam_points(self.sweep, ranges)
+        points.append(pts[np.isfinite(ranges)])
+        yield event
+
+    def _scan_target(self, space: Space) -> FloatArray | None:
+        """A random reachable position well inside ``space``, favouring unseen walls."""
+        margin = 0.7
+        half_u = max(space.width / 2 - margin, 0.0)
+        half_v = max(space.height / 2 - margin, 0.0)
+        for _ in range(30):
+            u, v = self._plan_rng.uniform(-1.0, 1.0, 2) * (half_u, half_v)
+            for k, wall in enumerate(WALLS):  # push toward a wall the fit did not see
+                if not space.supported[k]:
+                    nu, nv = {"right": (1, 0), "top": (0, 1), "left": (-1, 0), "bottom": (0, -1)}[
+                        wall
+                    ]
+                    u = nu * (space.width / 2 + 1.0) if nu else u
+                    v = nv * (space.height / 2 + 1.0) if nv else v
+            target = space.pose.apply(np.array([u, v]))
+            if self._segment_free(self.estimate.xy, target, clearance=0.15):
+                return np.asarray(target)
+        return None
+
+    def _explore_space(self, entry: Passage | None) -> Iterator[Event]:
+        space_id = len(self.map.spaces)
+        self.current = space_id
+        yield self._phase("scan")
+        # The first sweep and the wall-following readings make the final fit; sweeps from the
+        # scan positions, taken after turns no wall has corrected yet, only shape the first
+        # rectangle that the wall following starts from.
+        points: list[FloatArray] = []
+        scans: list[FloatArray] = []
+        yield from self._sweep(points)
+        space = self._fit(points, space_id)
+        if space is None:
+            return None
+        yield self._room_event(space, final=False)
+        # The orientation seen before any turn; with anchors, every space is parallel to the
+        # first one (the paper's rooms share their axes).
+        reference = space.theta
+        if self.options.anchors and self.map.spaces:
+            root = self.map.spaces[0].theta
+            reference = root + round((space.theta - root) / (math.pi / 2)) * (math.pi / 2)
+        for _ in range(self.options.scan_positions):
+            target = self._scan_target(space)
+            if target is None:
+                continue
+            yield from self._go_to(target, space)
+            yield from self._sweep(scans)
+            space = self._fit(points + scans, space_id, near=reference) or space
+            yield self._room_event(space, final=False)
+
+        yield self._phase("follow_walls")
+        openings = yield from self._follow_walls(space, points)
+        space = self._fit(points, space_id, near=reference) or space
+
+        # Openings become passages, placed on the refitted rectangle.
+        found: list[tuple[str, float, float]] = []
+        for _wall, centre_xy, width in openings:
+            w, offset, dist = space.nearest_wall(centre_xy)
+            if dist < 0.8:
+                found.append((w, offset, width))
+
+        if entry is not None:
+            entry_xy = entry.xy
+            # The entry passage as this space sees it: the opening nearest to it.
+            best = None
+            for w, offset, width in found:
+                xy = space.wall_point(w, offset)
+                d = float(np.hypot(*(xy - entry_xy)))
+                if d < 1.5 and (best is None or d < best[0]):
+                    best = (d, w, offset, width)
+            if best is not None:
+                found.remove(best[1:])
+            if self.options.anchors:
+                if best is not None:
+                    seen = space.wall_point(best[1], best[2])
+                    wall = best[1]
+                else:  # not seen from inside: the wall facing the parent, at the entry point
+                    wall, offset, _ = space.nearest_wall(entry_xy)
+                    seen = space.wall_point(wall, offset)
+                delta = anchor_delta(entry, seen, space, wall, self.options.wall_gap)
+                space = space.moved(delta)
+                self.estimate = Pose2(
+                    self.estimate.x + float(delta[0]),
+                    self.estimate.y + float(delta[1]),
+                    self.estimate.theta,
+                )
+
+        if space_id == 0 and not self._origin_fixed:
+            self._origin = np.array([space.x, space.y])
+            self._origin_fixed = True
+        self.map = self.map.with_space(space)
+        yield self._room_event(space, final=True)
+        if entry is not None:
+            self.map = self.map.with_passage(replace(entry, dest=space_id))
+            yield self._event("passage_found", {"passage": self._passage_dict(entry.id)})
+
+        for w, offset, width in found:
+            xy = space.wall_point(w, offset)
+            known = self.map.passage_near(xy, 0.6, exclude_origin=space_id)
+            if known is not None:
+                if known.dest is None:
+                    self.map = self.map.with_passage(replace(known, dest=space_id))
+                    yield self._event("passage_found", {"passage": self._passage_dict(known.id)})
+                continue
+            traversable = width >= 2 * self.options.robot_radius + 0.15
+            p = place_passage(space, len(self.map.passages), w, offset, width, traversable)
+            self.map = self.map.with_passage(p)
+            if traversable:
+                self._queue.append(p.id)
+            yield self._event("passage_found", {"passage": self._passage_dict(p.id)})
+        return None
+
+    def _passage_dict(self, passage_id: int) -> dict[str, Any]:
+        return self.map.passage(passage_id).to_dict(self.map_frame.inverse())
+
+    def _follow_walls(
+        self, space: Space, points: list[FloatArray]
+    ) -> Generator[Event, None, list[Opening]]:
+        """Drive once around ``space`` with the wall on the right; collect openings.
+
+        A wall follower, not a path through the fitted rectangle: each side is driven until
+        the front sonar finds the next wall at the follow distance, so a rectangle fitted too
+        small (a wall out of sonar range) does not cut the loop short. The side sonar keeps
+        the distance; where it reads much longer, the wall has an opening.
+
+        Returns (as the generator's value) a list of (wall, centre in the mapper's frame,
+        width) for every opening seen.
+        """
+        d = self.options.follow_distance
+        openings: list[Opening] = []
+        sides = ["bottom", "right", "top", "left"]  # wall on the right, driving CCW
+        inner = [(-1, -1), (1, -1), (1, 1), (-1, 1)]  # start corner of each side
+        hu, hv = max(space.width / 2 - d, 0.05), max(space.height / 2 - d, 0.05)
+        corners = [space.pose.apply(np.array([su * hu, sv * hv])) for su, sv in inner]
+        here = self.estimate.xy
+        first = int(np.argmin([np.hypot(*(c - here)) for c in corners]))
+        yield from self._go_to(corners[first], space)
+        for k in range(4):
+            i = (first + k) % 4
+            wall = sides[i]
+            heading = space.theta + i * math.pi / 2
+            yield from self._turn(wrap_angle(heading - self.estimate.theta))
+            found = yield from self._follow_side(space, wall, heading, points)
+            for start, end, width in found:
+                openings.append((wall, (start + end) / 2, width))
+        return openings
+
+    def _follow_side(
+        self, space: Space, wall: str, heading: float, points: list[FloatArray]
+    ) -> Generator[Event, None, list[tuple[FloatArray, FloatArray, float]]]:
+        """Follow one wall until the next; returns [(start xy, end xy, width)] of openings."""
+        opts = self.options
+        d, step = opts.follow_distance, 0.1
+        right, front = self.ring[RIGHT], self.ring[FRONT]
+        target = d - (right.x * math.cos(right.yaw) + right.y * math.sin(right.yaw))
+        stop_front = d - front.x
+        along: list[float] = []
+        ranges: list[float] = []
+        positions: list[FloatArray] = []
+        resid_s: list[float] = []
+        resid: list[float] = []
+        travelled = 0.0
+        direction = np.array([math.cos(heading), math.sin(heading)])
+        detours = 0
+        yield from self._seek_wall(heading, target, stop_front)
+        while travelled < 40.0:
+            nxt = self.estimate.xy + step * np.array(
+                [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
+            )
+            if not self._segment_free(self.estimate.xy, nxt, clearance=0.02):
+                if detours < 2:
+                    detours += 1
+                    ok = yield from self._detour(space, heading)
+                    if ok:
+                        continue
+                break  # blocked for good: this side ends here
+            yield from self._drive(step, chunk=step, sense=False)
+            travelled += step
+            self.counters["ring_firings"] += 1
+            r, event = self._fire(self.ring, "ring")
+            yield event
+            points.append(self._beam_points(self.ring, r)[np.isfinite(r)])
+            along.append(float(self.estimate.xy @ direction))
+            positions.append(self.estimate.xy.copy())
+            side = float(r[RIGHT])
+            ranges.append(side)
+            wall_seen = math.isfinite(side) and abs(side - target) < 0.3
+            if wall_seen:
+                # Keep the distance: steer gently toward the target range.
+                steer = -0.5 * math.atan2(side - target, 1.0)
+                yield from self._turn(steer)
+                expected = self._distance_to_wall(space, wall) - (d - target)
+                if abs(side - expected) < 0.25:
+                    resid_s.append(travelled)
+                    resid.append(side - expected)
+            if opts.pose_correction and len(resid_s) >= 8:
+                # Every ~0.8 m of clean wall: heading from the drift of the side range,
+                # then the position from the ring against the rectangle.
+                delta = heading_error_from_residuals(resid_s, resid, min_span=0.6)
+                if delta is not None:
+                    before = self.estimate
+                    self.estimate = Pose2(before.x, before.y, before.theta + delta)
+                    yield self._correction_event(before, "heading from wall")
+                fix = self._correct_position(space, r, "wall following")
+                if fix is not None:
+                    yield fix
+                resid_s.clear()
+                resid.clear()
+            ahead = float(r[FRONT])
+            if ahead <= stop_front + 0.05:
+                break  # the next wall is at the follow distance: a corner
+        if len(along) < 2:
+            return []
+        s = np.asarray(along)
+        order = np.argsort(s, kind="stable")
+        s_sorted = s[order]
+        keep = np.concatenate([[True], np.diff(s_sorted) > 1e-6])
+        idx = order[keep]
+        out = []
+        beam = (
+            2
+            * target
+            * math.tan(self.sonar_model.fov / 2 if self.sonar_model.fov else right.fov / 2)
+        )
+        for o in find_openings(s[idx], np.asarray(ranges)[idx], np.full(len(idx), target)):
+            # The beam sees the jambs before and after the opening: widen by its footprint.
+            start = positions[idx[np.argmin(np.abs(s[idx] - o.start))]]
+            end = positions[idx[np.argmin(np.abs(s[idx] - o.end))]]
+            if o.width > MAX_DOOR_WIDTH:
+                continue  # no door is that wide: the wall was simply not there
+            out.append((start, end, o.width + beam))
+        return out
+
+    def _seek_wall(self, heading: float, target: float, stop_front: float) -> Iterator[Event]:
+        """If the side sonar does not see the wall to follow, drive to it first."""
+        r, event = self._fire(self.ring, "ring")
+        yield event
+        side = float(r[RIGHT])
+        if math.isfinite(side) and abs(side - target) < 0.3:
+            return
+        yield from self._turn(-math.pi / 2)
+        for _ in range(80):
+            nxt = self.estimate.xy + 0.1 * np.array(
+                [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
+            )
+            if not self._segment_free(self.estimate.xy, nxt, clearance=0.02):
+                break
+            r, event = self._fire(self.ring, "ring")
+            yield event
+            if float(r[FRONT]) <= stop_front + 0.05:
+                break
+            yield from self._drive(0.1, chunk=0.1, sense=False)
+        yield from self._turn(wrap_angle(heading - self.estimate.theta))
+
+    def _detour(self, space: Space, heading: float) -> Generator[Event, None, bool]:
+        """Go around an obstacle on the follow line: step inward, pass it, come back."""
+        normal_in = np.array([-math.sin(heading), math.cos(heading)])  # to the left
+        forward = np.array([math.cos(heading), math.sin(heading)])
+        here = self.estimate.xy
+        for inset in (0.6, 1.0, 1.5):
+            for length in (1.0, 1.5, 2.5):
+                a = here + normal_in * inset
+                b = a + forward * length
+                c = here + forward * length
+                if all(self._segment_free(p, q, 0.05) for p, q in ((here, a), (a, b), (b, c))):
+                    for waypoint in (a, b, c):
+                        yield from self._go_straight(waypoint)
+                        if self.state.collided:
+                            return False
+                    yield from self._turn(wrap_angle(heading - self.estimate.theta))
+                    return True
+        return False
+
+    def _distance_to_wall(self, space: Space, wall: str) -> float:
+        u, v = (float(c) for c in space.local(self.estimate.xy.reshape(1, 2))[0])
+        return {
+            "right": space.width / 2 - u,
+            "left": space.width / 2 + u,
+            "top": space.height / 2 - v,
+            "bottom": space.height / 2 + v,
+        }[wall]
+
+    # ---- between spaces ---------------------------------------------------------------------
+
+    def _traverse(self, passage: Passage, forward: bool) -> Generator[Event, None, bool]:
+        """Go through ``passage`` from its origin side (``forward``) or its other side.
+
+        Returns (as the generator's value) whether the robot came out on the other side.
+        """
+        origin = self.map.space(passage.origin)
+        n = origin.normal(passage.wall) * (1.0 if forward else -1.0)
+        here_space = (
+            origin
+            if forward
+            else (self.map.space(passage.dest) if passage.dest is not None else origin)
+        )
+        inset = 0.8 if forward else 0.8 + self.options.wall_gap
+        approach = passage.xy - n * inset
+        yield self._phase("traverse", passage=passage.id)
+        ok = yield from self._go_to(approach, here_space)
+        if not ok:
+            return False
+        yield from self._relocalize(here_space, "before passage")
+        yield from self._turn(wrap_angle(math.atan2(n[1], n[0]) - self.estimate.theta))
+        if self.options.pose_correction:
+            r, event = self._fire(self.ring, "ring")
+            yield event
+            fix = self._correct_position(here_space, r, "before passage")
+            if fix is not None:
+                yield fix
+                yield from self._turn(wrap_angle(math.atan2(n[1], n[0]) - self.estimate.theta))
+        # Centre on the passage across its width, then drive through.
+        offset = self.estimate.xy - passage.xy
+        t = origin.tangent(passage.wall)
+        lateral = float(offset @ t)
+        if abs(lateral) > 0.05:
+            target = self.estimate.xy - t * lateral
+            yield from self._go_straight(target)
+            yield from self._turn(wrap_angle(math.atan2(n[1], n[0]) - self.estimate.theta))
+        yield from self._drive(inset + self.options.wall_gap + 0.8)
+        self.counters["traversals"] += 1
+        if self.state.collided:
+            yield from self._drive(-0.3, sense=False)
+            return False
+        return True
+
+    def _navigate(self, goal: int) -> Generator[Event, None, bool]:
+        """Go from the current space to space ``goal`` through explored passages."""
+        if self.current is None or self.current == goal:
+            return True
+        route = self.map.route(self.current, goal)
+        if route is None:
+            return False
+        yield self._phase("navigate", goal=goal)
+        for there, passage in route:
+            ok = yield from self._traverse(passage, forward=passage.origin == self.current)
+            if not ok:
+                return False
+            self.current = there
+        return True
+
+    def _run(self) -> Iterator[Event]:
+        yield self._pose_event()
+        yield from self._explore_space(entry=None)
+        while self._queue:
+            passage = self.map.passage(self._queue.popleft())
+            if passage.dest is not None:
+                continue
+            origin = self.map.space(passage.origin)
+            beyond = passage.xy + origin.normal(passage.wall) * (self.options.wall_gap + 0.6)
+            known = self.map.space_at(beyond, margin=0.05)
+            if known is not None and known.id != origin.id:
+                self.map = self.map.with_passage(replace(passage, dest=known.id))
+                yield self._event("passage_found", {"passage": self._passage_dict(passage.id)})
+                continue
+            ok = yield from self._navigate(passage.origin)
+            if ok:
+                ok = yield from self._traverse(passage, forward=True)
+            if not ok:
+                self.map = self.map.with_passage(replace(passage, traversable=False))
+                yield self._event("passage_found", {"passage": self._passage_dict(passage.id)})
+                continue
+            yield from self._explore_space(entry=passage)
+        self.phase = "done"
+        self.current = self.current
+        yield self._event(
+            "done",
+            {
+                "reason": "explored",
+                "rooms": len(self.map.spaces),
+                "passages": len(self.map.passages),
+            },
+        )
+        self.reason = "explored"

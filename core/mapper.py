@@ -1,0 +1,304 @@
+"""The hybrid map M = ⟨A, P⟩: open spaces as rectangles, passages as the edges between them.
+
+A space a_i = [x, y, l, h] (plus its orientation θ) is a rectangle fitted by the Hough
+transform; a passage p_j = [i_orig, i_dest, t, v, d] lies on wall t of its origin space, at
+coordinate v along that wall from the space's centre, with width d (Pedrosa, Medeiros &
+Alsina). Walls are named in the space's own frame (u along θ, v across): ``right`` is the +u
+side, ``left`` −u, ``top`` +v, ``bottom`` −v; ``offset`` is the u coordinate on top and bottom
+walls, the v coordinate on left and right walls.
+
+Everything here is in one frame, the mapper's: the explorer keeps it aligned with odometry's
+start and moves its origin to the first space's centre when the map is written (SPEC §5).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from core.geometry import Pose2
+from core.hough import RectangleFit
+
+WALLS = ("right", "top", "left", "bottom")
+#: Outward normal of each wall in the space's frame.
+_NORMALS = {"right": (1.0, 0.0), "top": (0.0, 1.0), "left": (-1.0, 0.0), "bottom": (0.0, -1.0)}
+
+
+@dataclass(frozen=True)
+class Space:
+    """An open space: a rectangle in the map frame.
+
+    ``theta`` is in (−π/4, π/4] [rad]; ``width`` runs along it, ``height`` across [m].
+    ``supported`` tells, per wall in :data:`WALLS` order, whether the fit saw that wall.
+    """
+
+    id: int
+    x: float
+    y: float
+    theta: float
+    width: float
+    height: float
+    votes: int = 0
+    points: int = 0
+    supported: tuple[bool, bool, bool, bool] = (True, True, True, True)
+
+    @classmethod
+    def from_fit(cls, space_id: int, fit: RectangleFit) -> Space:
+        """The space of a rectangle fit (made canonical)."""
+        can = fit.canonical()
+        left, right, bottom, top = can.side_votes
+        # A wall counts as seen when it holds a fair share of the votes, not a stray echo.
+        seen = max(3, round(0.1 * can.votes / 4))
+        return cls(
+            id=space_id,
+            x=can.x,
+            y=can.y,
+            theta=can.theta,
+            width=can.width,
+            height=can.height,
+            votes=can.votes,
+            points=can.points,
+            supported=(right >= seen, top >= seen, left >= seen, bottom >= seen),
+        )
+
+    @property
+    def pose(self) -> Pose2:
+        """The space's frame in the map frame."""
+        return Pose2(self.x, self.y, self.theta)
+
+    def half(self, wall: str) -> float:
+        """Distance from the centre to ``wall`` [m]."""
+        return self.width / 2 if wall in ("left", "right") else self.height / 2
+
+    def wall_length(self, wall: str) -> float:
+        """Length of ``wall`` [m]."""
+        return self.height if wall in ("left", "right") else self.width
+
+    def normal(self, wall: str) -> npt.NDArray[np.float64]:
+        """Outward unit normal of ``wall`` in the map frame."""
+        c, s = math.cos(self.theta), math.sin(self.theta)
+        nx, ny = _NORMALS[wall]
+        return np.array([c * nx - s * ny, s * nx + c * ny])
+
+    def tangent(self, wall: str) -> npt.NDArray[np.float64]:
+        """Unit vector along ``wall`` in the map frame, the direction of growing offset."""
+        c, s = math.cos(self.theta), math.sin(self.theta)
+        tx, ty = (0.0, 1.0) if wall in ("left", "right") else (1.0, 0.0)
+        return np.array([c * tx - s * ty, s * tx + c * ty])
+
+    def wall_point(self, wall: str, offset: float, inset: float = 0.0) -> npt.NDArray[np.float64]:
+        """The point at ``offset`` along ``wall``, ``inset`` metres inside the space."""
+        centre = np.array([self.x, self.y])
+        return np.asarray(
+            centre + self.normal(wall) * (self.half(wall) - inset) + self.tangent(wall) * offset,
+            dtype=np.float64,
+        )
+
+    def local(self, points: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """Points in the space's own frame (u, v) [m]."""
+        return self.pose.inverse().apply(np.asarray(points, dtype=np.float64))
+
+    def contains(self, point: npt.ArrayLike, margin: float = 0.0) -> bool:
+        """Whether ``point`` lies inside the rectangle shrunk by ``margin`` [m]."""
+        u, v = self.local(np.asarray(point, dtype=np.float64).reshape(1, 2))[0]
+        return bool(abs(u) <= self.width / 2 - margin and abs(v) <= self.height / 2 - margin)
+
+    def nearest_wall(self, point: npt.ArrayLike) -> tuple[str, float, float]:
+        """The wall nearest ``point``: (wall, offset along it, distance from it) [m]."""
+        u, v = self.local(np.asarray(point, dtype=np.float64).reshape(1, 2))[0]
+        options = [
+            ("right", v, abs(self.width / 2 - u)),
+            ("left", v, abs(self.width / 2 + u)),
+            ("top", u, abs(self.height / 2 - v)),
+            ("bottom", u, abs(self.height / 2 + v)),
+        ]
+        wall, offset, dist = min(options, key=lambda o: o[2])
+        return wall, float(offset), float(dist)
+
+    def moved(self, delta: npt.ArrayLike) -> Space:
+        """The same space translated by ``delta`` [m]."""
+        dx, dy = (float(d) for d in np.asarray(delta, dtype=np.float64))
+        return replace(self, x=self.x + dx, y=self.y + dy)
+
+    def to_dict(self, frame: Pose2 | None = None) -> dict[str, Any]:
+        """SPEC §5 room entry, with the centre expressed through ``frame`` (map ← this frame)."""
+        x, y = (self.x, self.y) if frame is None else frame.apply(np.array([self.x, self.y]))
+        return {
+            "id": self.id,
+            "x": float(x),
+            "y": float(y),
+            "width": self.width,
+            "height": self.height,
+            "theta": self.theta,
+            "votes": self.votes,
+            "points": self.points,
+            "walls_seen": {w: bool(s) for w, s in zip(WALLS, self.supported, strict=True)},
+        }
+
+
+@dataclass(frozen=True)
+class Passage:
+    """A passage on wall ``wall`` of space ``origin`` (``dest`` ``None`` until explored)."""
+
+    id: int
+    origin: int
+    dest: int | None
+    wall: str
+    offset: float
+    width: float
+    x: float
+    y: float
+    traversable: bool = True
+
+    @property
+    def xy(self) -> npt.NDArray[np.float64]:
+        """The passage's centre in the map frame [m]."""
+        return np.array([self.x, self.y])
+
+    def to_dict(self, frame: Pose2 | None = None) -> dict[str, Any]:
+        """SPEC §5 passage entry (``frame`` as in :meth:`Space.to_dict`)."""
+        x, y = (self.x, self.y) if frame is None else frame.apply(self.xy)
+        return {
+            "id": self.id,
+            "from": self.origin,
+            "to": self.dest,
+            "wall": self.wall,
+            "offset": self.offset,
+            "width": self.width,
+            "x": float(x),
+            "y": float(y),
+            "traversable": self.traversable,
+        }
+
+
+def place_passage(
+    space: Space, passage_id: int, wall: str, offset: float, width: float, traversable: bool
+) -> Passage:
+    """A passage of ``space`` at ``offset`` along ``wall``, its centre on the wall line."""
+    x, y = space.wall_point(wall, offset)
+    return Passage(passage_id, space.id, None, wall, offset, width, float(x), float(y), traversable)
+
+
+def anchor_delta(
+    parent: Passage, seen: npt.ArrayLike, child: Space, wall: str, wall_gap: float
+) -> npt.NDArray[np.float64]:
+    """The translation that anchors ``child`` to the passage it was entered through.
+
+    ``parent`` is the passage as its origin space placed it; ``seen`` the same passage's centre
+    as the child space placed it, on the child's ``wall``. Along the wall both must agree;
+    across it the child's wall lies ``wall_gap`` beyond the parent's (a wall's thickness).
+
+    Returns
+    -------
+    (2,) float, m
+        Add it to the child space, its passages and the robot's pose estimate.
+    """
+    n = child.normal(wall)  # points out of the child, i.e. back into the parent
+    t = child.tangent(wall)
+    target = parent.xy - n * wall_gap
+    gap = target - np.asarray(seen, dtype=np.float64)
+    return np.asarray(t * float(gap @ t) + n * float(gap @ n), dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class HybridMap:
+    """M = ⟨A, P⟩: spaces and passages, in the mapper's frame."""
+
+    spaces: tuple[Space, ...] = ()
+    passages: tuple[Passage, ...] = ()
+
+    def space(self, space_id: int) -> Space:
+        """The space with id ``space_id``."""
+        for s in self.spaces:
+            if s.id == space_id:
+                return s
+        raise ValueError(f"no space {space_id} in the map")
+
+    def passage(self, passage_id: int) -> Passage:
+        """The passage with id ``passage_id``."""
+        for p in self.passages:
+            if p.id == passage_id:
+                return p
+        raise ValueError(f"no passage {passage_id} in the map")
+
+    def with_space(self, space: Space) -> HybridMap:
+        """The map with ``space`` added or replaced (by id)."""
+        others = tuple(s for s in self.spaces if s.id != space.id)
+        return replace(self, spaces=tuple(sorted((*others, space), key=lambda s: s.id)))
+
+    def with_passage(self, passage: Passage) -> HybridMap:
+        """The map with ``passage`` added or replaced (by id)."""
+        others = tuple(p for p in self.passages if p.id != passage.id)
+        return replace(self, passages=tuple(sorted((*others, passage), key=lambda p: p.id)))
+
+    def space_at(self, point: npt.ArrayLike, margin: float = 0.0) -> Space | None:
+        """The first space containing ``point`` (shrunk by ``margin``), if any."""
+        for s in self.spaces:
+            if s.contains(point, margin):
+                return s
+        return None
+
+    def passage_near(
+        self, point: npt.ArrayLike, tolerance: float, exclude_origin: int | None = None
+    ) -> Passage | None:
+        """The nearest passage within ``tolerance`` [m] of ``point``, if any."""
+        best, best_d = None, tolerance
+        for p in self.passages:
+            if exclude_origin is not None and p.origin == exclude_origin:
+                continue
+            d = float(np.hypot(*(p.xy - np.asarray(point, dtype=np.float64))))
+            if d <= best_d:
+                best, best_d = p, d
+        return best
+
+    def neighbours(self, space_id: int) -> list[tuple[int, Passage]]:
+        """(space, passage) pairs reachable from ``space_id`` through explored passages."""
+        out = []
+        for p in self.passages:
+            if p.dest is None or not p.traversable:
+                continue
+            if p.origin == space_id:
+                out.append((p.dest, p))
+            elif p.dest == space_id:
+                out.append((p.origin, p))
+        return out
+
+    def route(self, start: int, goal: int) -> list[tuple[int, Passage]] | None:
+        """The fewest-passages route from ``start`` to ``goal``: [(next space, passage), …]."""
+        if start == goal:
+            return []
+        previous: dict[int, tuple[int, Passage]] = {}
+        frontier = [start]
+        seen = {start}
+        while frontier:
+            nxt = []
+            for here in frontier:
+                for there, p in self.neighbours(here):
+                    if there in seen:
+                        continue
+                    seen.add(there)
+                    previous[there] = (here, p)
+                    nxt.append(there)
+            frontier = nxt
+            if goal in seen:
+                break
+        if goal not in previous:
+            return None
+        path: list[tuple[int, Passage]] = []
+        node = goal
+        while node != start:
+            here, p = previous[node]
+            path.append((node, p))
+            node = here
+        return path[::-1]
+
+    def to_dict(self, frame: Pose2 | None = None) -> dict[str, Any]:
+        """The rooms and passages of SPEC §5, through ``frame`` (map ← this frame)."""
+        return {
+            "rooms": [s.to_dict(frame) for s in self.spaces],
+            "passages": [p.to_dict(frame) for p in self.passages],
+        }

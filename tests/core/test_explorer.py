@@ -1,0 +1,94 @@
+"""Exploration end to end: every built-in plan, determinism, the event stream, budgets."""
+
+from __future__ import annotations
+
+import json
+import statistics
+
+import pytest
+
+from core.events import EVENT_KINDS
+from core.explorer import ExploreOptions, Explorer
+from core.floorplan import builtin_plan, builtin_plans
+from core.metrics import Truth, score_map
+
+
+@pytest.mark.parametrize("name", sorted(builtin_plans()))
+def test_every_builtin_plan_is_explored_to_the_end(name: str) -> None:
+    plan = builtin_plan(name)
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=1))
+    kinds = []
+    previous = -1
+    while (event := explorer.step()) is not None:
+        assert event.seq == previous + 1
+        previous = event.seq
+        kinds.append(event.kind)
+    assert explorer.reason == "explored"
+    assert kinds[-1] == "done" and set(kinds) <= set(EVENT_KINDS)
+    assert {"pose", "readings", "room_fitted", "phase"} <= set(kinds)
+    m = explorer.map_dict()
+    json.dumps(m, allow_nan=False)  # no NaN or infinity anywhere
+    assert m["format"] == "roomgraph.map/1"
+    assert m["rooms"][0]["x"] == 0.0 and m["rooms"][0]["y"] == 0.0  # the map origin
+    score = score_map(m, Truth.from_plan(plan))
+    assert score.room_recall > 0 and score.room_precision is not None
+
+
+def test_the_same_seed_replays_bit_for_bit() -> None:
+    plan = builtin_plan("paper_floor")
+    runs = []
+    for _ in range(2):
+        explorer = Explorer.from_plan(plan, ExploreOptions(seed=5))
+        events = [e.to_dict() for e in iter(explorer.step, None)]
+        runs.append((events, explorer.map_dict()))
+    assert runs[0] == runs[1]
+    other = Explorer.from_plan(plan, ExploreOptions(seed=6))
+    other.run()
+    assert other.map_dict()["trajectory"] != runs[0][1]["trajectory"]
+
+
+def test_pose_correction_keeps_the_pose_error_below_odometry() -> None:
+    # Measured over four seeds on the paper's floor: the corrected pose ends within a
+    # fraction of the odometry error (odometry drifts by metres over ~100 m).
+    odom, corrected = [], []
+    for seed in range(4):
+        explorer = Explorer.from_plan(builtin_plan("paper_floor"), ExploreOptions(seed=seed))
+        explorer.run()
+        errors = explorer.pose_errors()
+        odom.append(errors["odometry"])
+        corrected.append(errors["corrected"])
+    assert statistics.median(odom) > 1.0
+    assert statistics.median(corrected) < 0.5 * statistics.median(odom)
+
+
+def test_the_step_budget_stops_the_exploration() -> None:
+    explorer = Explorer.from_plan(builtin_plan("large_floor"), ExploreOptions(max_events=50))
+    assert explorer.run() == 50
+    assert explorer.done and explorer.reason == "budget"
+    assert explorer.step() is None
+
+
+def test_snapshot_is_json_and_says_where_everything_is() -> None:
+    explorer = Explorer.from_plan(builtin_plan("empty_room"), ExploreOptions(seed=2))
+    for _ in range(40):
+        explorer.step()
+    snap = explorer.snapshot()
+    json.dumps(snap, allow_nan=False)
+    assert snap["seq"] == 40
+    assert set(snap["poses"]) == {"true", "odom", "corrected"}
+    assert snap["pose_error"]["odometry"] >= 0
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("seed", -1, "seed must be"),
+        ("anchors", "yes", "anchors must be"),
+        ("sonar_noise", 0.9, "sonar_noise must be in"),
+        ("max_events", 0, "max_events must be"),
+        ("cell", float("nan"), "cell must be in"),
+    ],
+)
+def test_bad_options_are_refused(field: str, value: object, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        ExploreOptions(**{field: value})  # type: ignore[arg-type]

@@ -1,0 +1,108 @@
+"""Passage finding, pose correction and the hybrid map, each against known geometry."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from core.correction import heading_error_from_residuals, position_by_proportion
+from core.doors import find_openings
+from core.geometry import Pose2
+from core.mapper import HybridMap, Passage, Space, anchor_delta, place_passage
+
+
+def test_an_opening_is_found_where_the_wall_reads_long() -> None:
+    s = np.arange(0.0, 5.0, 0.1)
+    expected = np.full(len(s), 0.4)
+    r = expected + np.random.default_rng(0).normal(0, 0.004, len(s))
+    door = (s > 2.0) & (s < 2.9)
+    r[door] = np.where(np.arange(door.sum()) % 2 == 0, np.inf, 3.5)
+    (opening,) = find_openings(s, r, expected)
+    assert opening.centre == pytest.approx(2.45, abs=0.06)
+    assert opening.width == pytest.approx(0.9, abs=0.11)
+
+
+def test_a_missed_echo_is_not_a_door_and_a_stray_jamb_echo_does_not_split_one() -> None:
+    s = np.arange(0.0, 4.0, 0.1)
+    e = np.full(len(s), 0.4)
+    r = e.copy()
+    r[10] = np.inf  # one missed echo
+    r[20:29] = np.inf
+    r[24] = 0.42  # a jamb echo inside the opening
+    openings = find_openings(s, r, e)
+    assert len(openings) == 1
+    assert openings[0].width == pytest.approx(0.9, abs=0.01)
+
+
+def test_find_openings_rejects_bad_arrays() -> None:
+    with pytest.raises(ValueError, match="one length"):
+        find_openings([0, 1], [1.0], [1.0, 1.0])
+    with pytest.raises(ValueError, match="increasing"):
+        find_openings([0, 1, 1], [1, 1, 1], [1, 1, 1])
+
+
+@pytest.mark.parametrize("delta_deg", [-3.0, -0.5, 0.0, 1.0, 4.0])
+def test_heading_error_from_the_drift_of_the_side_range(delta_deg: float) -> None:
+    s = np.linspace(0.0, 1.0, 11)
+    rng = np.random.default_rng(1)
+    residual = 0.02 + s * math.sin(math.radians(delta_deg)) + rng.normal(0, 0.002, len(s))
+    delta = heading_error_from_residuals(s, residual)
+    assert delta is not None
+    assert math.degrees(delta) == pytest.approx(delta_deg, abs=0.4)
+    assert heading_error_from_residuals(s[:3], residual[:3]) is None
+
+
+def test_position_by_proportion_recovers_the_pose() -> None:
+    space = Space(0, 1.0, 2.0, 0.2, 6.0, 4.0)
+    true = space.pose @ Pose2(1.2, -0.7, 0.0)  # aligned with the space's u axis
+    estimate = space.pose @ Pose2(1.5, -0.4, 0.0)  # 0.3 m off on both axes
+    local = true.relative_to(space.pose)
+    dists = {
+        0.0: 3.0 - local.x,
+        math.pi: 3.0 + local.x,
+        math.pi / 2: 2.0 - local.y,
+        -math.pi / 2: 2.0 + local.y,
+    }
+    beams = [(true.theta + a, d) for a, d in dists.items()]
+    fix = position_by_proportion(space, estimate, beams)
+    assert (fix.used_u, fix.used_v) == (2, 2)
+    assert fix.pose.distance_to(true) < 1e-9
+    # An obstacle in front: that reading disagrees with the rectangle and is left out.
+    beams[0] = (beams[0][0], 0.8)
+    fix = position_by_proportion(space, estimate, beams)
+    assert fix.used_u == 1 and fix.pose.distance_to(true) < 1e-9
+
+
+def test_anchoring_puts_the_passage_in_one_place() -> None:
+    parent = Space(0, 0.0, 0.0, 0.0, 8.0, 2.0)
+    door = place_passage(parent, 0, "top", 1.5, 0.9, True)
+    assert (door.x, door.y) == pytest.approx((1.5, 1.0))
+    # The child, placed by drifted odometry 0.3 m right and 0.2 m up of where it belongs.
+    child = Space(1, 1.8, 3.8 + 0.2, 0.0, 4.0, 5.0)
+    # Truly the door is at the middle of the child's bottom wall; the child sees it there.
+    seen = child.wall_point("bottom", 0.0)
+    delta = anchor_delta(door, seen, child, "bottom", wall_gap=0.1)
+    fixed = child.moved(delta)
+    assert fixed.wall_point("bottom", 0.0) == pytest.approx([1.5, 1.1])
+    assert (fixed.x, fixed.y) == pytest.approx((1.5, 3.6))
+
+
+def test_routes_go_through_explored_passages() -> None:
+    m = HybridMap()
+    for i in range(4):
+        m = m.with_space(Space(i, 10.0 * i, 0.0, 0.0, 4.0, 4.0))
+    links = [(0, 1), (1, 2), (0, 3)]
+    for k, (a, b) in enumerate(links):
+        m = m.with_passage(Passage(k, a, b, "right", 0.0, 0.9, 10.0 * a + 2, 0.0))
+    m = m.with_passage(Passage(3, 2, None, "top", 0.0, 0.9, 20.0, 2.0))
+    route = m.route(3, 2)
+    assert route is not None
+    assert [there for there, _ in route] == [0, 1, 2]
+    assert m.route(2, 2) == []
+    assert m.passage_near((20.1, 2.0), 0.5) == m.passage(3)
+    assert m.passage_near((25.0, 2.0), 0.5) is None
+    assert m.space_at((10.5, 0.5)) == m.space(1)
+    with pytest.raises(ValueError, match="no space 9"):
+        m.space(9)

@@ -1,0 +1,50 @@
+"""``roomgraph explore``: map JSON out, a summary line on stderr, status 2 for bad input."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from server.cli import main
+
+
+def test_explore_writes_the_map_and_a_summary(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "map.json"
+    assert main(["explore", "empty_room", "--seed", "3", "--out", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["format"] == "roomgraph.map/1" and len(data["rooms"]) >= 1
+    assert data["options"]["seed"] == 3 and data["options"]["anchors"] is True
+    err = capsys.readouterr().err.strip()
+    assert "rooms" in err and "final pose error" in err and "\n" not in err
+
+
+def test_explore_to_stdout_without_correction(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["explore", "empty_room", "--no-pose-correction", "--no-anchors"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["options"]["pose_correction"] is False and data["options"]["anchors"] is False
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["explore", "no_such_plan"], "not a built-in plan"),
+        (["explore", "empty_room", "--seed", "-2"], "--seed must be"),
+        (["explore", "empty_room", "--seed", "x"], "invalid int value"),
+        (["explore", "BAD"], "rooms: a plan needs at least one room"),
+        (["explore", "empty_room", "--out", "/nonexistent/dir/map.json"], "cannot write"),
+    ],
+)
+def test_explore_bad_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str], message: str
+) -> None:
+    if "BAD" in args:
+        bad = tmp_path / "bad.json"
+        bad.write_text('{"format": "roomgraph.floorplan/1", "name": "x", "rooms": []}')
+        args = [str(bad) if a == "BAD" else a for a in args]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
