@@ -1,0 +1,105 @@
+"""How well, and how fast, exploration maps the built-in floors.
+
+Run: ``.venv/bin/python benchmarks/bench_explore.py [--seeds N]``. Prints three tables:
+
+1. every built-in plan, anchors and pose correction on, N seeds (default 5): room and door
+   precision and recall, median room centre and size errors, final pose error, CPU time;
+2. the paper's Figures 5 and 6 as numbers, on the Figure 3 floor (``paper_floor``), 10 seeds:
+   the map with neither anchors nor correction, anchors only (the paper's own simulation),
+   and both;
+3. pose error against distance travelled on ``large_floor``: odometry vs corrected.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from typing import Any
+
+import numpy as np
+
+from core.explorer import ExploreOptions, Explorer
+from core.floorplan import builtin_plan, builtin_plans
+from core.metrics import Truth, score_map
+
+
+def run(name: str, seed: int, **options: Any) -> tuple[dict[str, Any], Any, float, int]:
+    plan = builtin_plan(name)
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=seed, **options))
+    start = time.process_time()
+    events = explorer.run()
+    cpu = time.process_time() - start
+    result = explorer.map_dict()
+    return result, score_map(result, Truth.from_plan(plan)), cpu, events
+
+
+def med(values: list[float | None]) -> float:
+    clean = [v for v in values if v is not None]
+    return statistics.median(clean) if clean else float("nan")
+
+
+def mean(values: list[float | None]) -> float:
+    clean = [v for v in values if v is not None]
+    return statistics.fmean(clean) if clean else float("nan")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--seeds", type=int, default=5)
+    args = parser.parse_args()
+    run("empty_room", 0)  # compile / load the cached machine code
+
+    print(f"1. Built-in plans, anchors and correction on, {args.seeds} seeds")
+    print(
+        f"{'plan':16} {'roomP':>6} {'roomR':>6} {'doorP':>6} {'doorR':>6} {'centre':>7} "
+        f"{'size':>6} {'pose':>6} {'cpu s':>6} {'events/s':>9}"
+    )
+    for name in sorted(builtin_plans()):
+        rows = [run(name, seed) for seed in range(args.seeds)]
+        scores = [r[1] for r in rows]
+        cpu = [r[2] for r in rows]
+        events = [r[3] for r in rows]
+        print(
+            f"{name:16} {mean([s.room_precision for s in scores]):6.2f} "
+            f"{mean([s.room_recall for s in scores]):6.2f} "
+            f"{mean([s.door_precision for s in scores]):6.2f} "
+            f"{mean([s.door_recall for s in scores]):6.2f} "
+            f"{med([s.median_centre_error for s in scores]):7.2f} "
+            f"{med([s.median_size_error for s in scores]):6.2f} "
+            f"{med([s.final_pose_error_corrected for s in scores]):6.2f} "
+            f"{statistics.fmean(cpu):6.2f} {sum(events) / sum(cpu):9.0f}"
+        )
+
+    print("\n2. The paper's Figures 5 and 6 on paper_floor, 10 seeds (means)")
+    print(
+        f"{'variant':28} {'centre m':>9} {'roomR':>6} {'doorR':>6} {'final pose m':>13} "
+        f"{'odometry m':>11}"
+    )
+    for label, opts in (
+        ("neither", {"anchors": False, "pose_correction": False}),
+        ("anchors only (the paper)", {"anchors": True, "pose_correction": False}),
+        ("anchors and correction", {"anchors": True, "pose_correction": True}),
+    ):
+        scores = [run("paper_floor", seed, **opts)[1] for seed in range(10)]
+        print(
+            f"{label:28} {mean([s.mean_centre_error for s in scores]):9.2f} "
+            f"{mean([s.room_recall for s in scores]):6.2f} "
+            f"{mean([s.door_recall for s in scores]):6.2f} "
+            f"{mean([s.final_pose_error_corrected for s in scores]):13.2f} "
+            f"{mean([s.final_pose_error_odom for s in scores]):11.2f}"
+        )
+
+    print("\n3. Pose error against distance on large_floor (seed 0, 10 m bins)")
+    _, score, cpu, events = run("large_floor", 0)
+    bins = score.error_vs_distance(10.0)
+    if bins is not None:
+        print(f"{'distance m':>10} {'odometry m':>11} {'corrected m':>12}")
+        for start, odom, corr in zip(bins.start, bins.mean_odom, bins.mean_corrected, strict=True):
+            if np.isfinite(odom):
+                print(f"{start:10.0f} {odom:11.2f} {corr:12.2f}")
+    print(f"large_floor: {events} events in {cpu:.2f} s CPU ({events / cpu:.0f} events/s)")
+
+
+if __name__ == "__main__":
+    main()
