@@ -220,8 +220,8 @@ class Explorer:
             "collisions": 0,
             "traversals": 0,
         }
-        self._origin = np.zeros(2)  # first space's centre in the mapper's frame
-        self._origin_fixed = False
+        self._frame = Pose2.identity()  # the first space's frame in the mapper's frame
+        self._frame_fixed = False
         self._queue: deque[int] = deque()
         self._trajectory = _Trajectory()
         self._record()
@@ -258,19 +258,51 @@ class Explorer:
 
     @property
     def map_frame(self) -> Pose2:
-        """The map frame in the mapper's frame (a translation to the first space's centre)."""
-        return Pose2(float(self._origin[0]), float(self._origin[1]), 0.0)
+        """The map frame in the mapper's frame: the first space's centre and axes."""
+        return self._frame
 
     @property
     def map_to_world(self) -> Pose2:
-        """The map frame in the world frame: only the simulator knows it."""
-        return self.state.odom_origin @ self.map_frame
+        """The map frame in the world frame: only the simulator knows it.
+
+        The map frame's origin is the first space's centre, placed where the robot's own
+        estimate puts it (through the true start pose); its axes are the first space's axes,
+        whose orientation in the world no sonar can observe: they are taken as the true axes of
+        the room the robot started in (the quarter turn nearest the robot's estimate). Without
+        labelled rooms in the world, the robot's estimate is used for the orientation too.
+        """
+        believed = self.state.odom_origin @ self._frame
+        true = self._true_start_room()
+        if true is None:
+            return believed
+        theta = true[2]
+        turns = round(wrap_angle(believed.theta - theta) / (math.pi / 2))
+        return Pose2(believed.x, believed.y, theta + turns * (math.pi / 2))
+
+    def _true_start_room(self) -> tuple[float, float, float] | None:
+        start = self.state.odom_origin
+        room = self.world.room_of(start.x, start.y)
+        if room is None or self.world.box_rooms is None:
+            return None
+        for box, label in zip(self.world.free_boxes, self.world.box_rooms, strict=True):
+            if label == room:
+                return float(box[0]), float(box[1]), float(box[2])
+        return None
+
+    def first_space_error(self) -> dict[str, float] | None:
+        """How far the mapper turned the first space from its true axes [deg]."""
+        if not self._frame_fixed or self._true_start_room() is None:
+            return None
+        believed = self.state.odom_origin @ self._frame
+        return {
+            "theta_deg": math.degrees(abs(wrap_angle(believed.theta - self.map_to_world.theta)))
+        }
 
     def _to_map(self, pose: Pose2) -> Pose2:
         return self.map_frame.inverse() @ pose
 
     def _points_to_map(self, points: FloatArray) -> FloatArray:
-        return np.asarray(points - self._origin, dtype=np.float64)
+        return self._frame.inverse().apply(points) if len(points) else points
 
     def corrected_pose(self) -> Pose2:
         """Where the mapper believes the robot is, in the map frame."""
@@ -314,7 +346,7 @@ class Explorer:
         return {
             "format": "roomgraph.map/1",
             "name": self.name,
-            **self.map.to_dict(frame),
+            **self.map.in_frame(frame).to_dict(),
             "map_to_world": self.map_to_world.to_dict(),
             "odom_to_world": self.state.odom_origin.to_dict(),
             "options": self.options.to_dict(),
@@ -322,12 +354,10 @@ class Explorer:
                 "distance": list(traj.distance),
                 "true": [list(p) for p in traj.true],
                 "odom": [list(p) for p in traj.odom],
-                "corrected": [
-                    [x - float(self._origin[0]), y - float(self._origin[1]), t]
-                    for x, y, t in traj.estimate
-                ],
+                "corrected": [list(_pose_tuple(frame @ Pose2(*p))) for p in traj.estimate],
             },
             "stats": {
+                "first_space_error": self.first_space_error(),
                 "events": self.seq,
                 "distance": self.state.travelled,
                 "done": self.done,
@@ -511,7 +541,7 @@ class Explorer:
         except ValueError:
             return
         left, right, bottom, top = fit.side_votes
-        need = 4
+        need = 10
         seen_u = left >= need or right >= need
         seen_v = bottom >= need or top >= need
         if not (seen_u or seen_v):
@@ -530,7 +560,7 @@ class Explorer:
         rel = Pose2(
             rel_new.x if pin_u else rel_old.x, rel_new.y if pin_v else rel_old.y, rel_new.theta
         )
-        if rel.distance_to(rel_old) > 1.5:
+        if rel.distance_to(rel_old) > 0.5:
             return  # not believable: keep the estimate
         before = self.estimate
         self.estimate = space.pose @ rel
@@ -626,7 +656,11 @@ class Explorer:
     def _room_event(self, space: Space, final: bool) -> Event:
         return self._event(
             "room_fitted",
-            {"room": space.to_dict(self.map_frame.inverse()), "final": final, "space": space.id},
+            {
+                "room": space.in_frame(self.map_frame.inverse()).to_dict(),
+                "final": final,
+                "space": space.id,
+            },
         )
 
     # ---- pose correction --------------------------------------------------------------------
@@ -758,9 +792,9 @@ class Explorer:
                     self.estimate.theta,
                 )
 
-        if space_id == 0 and not self._origin_fixed:
-            self._origin = np.array([space.x, space.y])
-            self._origin_fixed = True
+        if space_id == 0 and not self._frame_fixed:
+            self._frame = space.pose
+            self._frame_fixed = True
         self.map = self.map.with_space(space)
         yield self._room_event(space, final=True)
         if entry is not None:
@@ -784,7 +818,9 @@ class Explorer:
         return None
 
     def _passage_dict(self, passage_id: int) -> dict[str, Any]:
-        return self.map.passage(passage_id).to_dict(self.map_frame.inverse())
+        p = self.map.passage(passage_id)
+        frame = self.map_frame.inverse()
+        return p.in_frame(frame, self.map.space(p.origin).in_frame(frame)).to_dict()
 
     def _follow_walls(
         self, space: Space, points: list[FloatArray]
@@ -968,34 +1004,35 @@ class Explorer:
             else (self.map.space(passage.dest) if passage.dest is not None else origin)
         )
         inset = 0.8 if forward else 0.8 + self.options.wall_gap
-        approach = passage.xy - n * inset
-        yield self._phase("traverse", passage=passage.id)
-        ok = yield from self._go_to(approach, here_space)
-        if not ok:
-            return False
-        yield from self._relocalize(here_space, "before passage")
-        yield from self._turn(wrap_angle(math.atan2(n[1], n[0]) - self.estimate.theta))
-        if self.options.pose_correction:
-            r, event = self._fire(self.ring, "ring")
-            yield event
-            fix = self._correct_position(here_space, r, "before passage")
-            if fix is not None:
-                yield fix
-                yield from self._turn(wrap_angle(math.atan2(n[1], n[0]) - self.estimate.theta))
-        # Centre on the passage across its width, then drive through.
-        offset = self.estimate.xy - passage.xy
         t = origin.tangent(passage.wall)
-        lateral = float(offset @ t)
-        if abs(lateral) > 0.05:
-            target = self.estimate.xy - t * lateral
-            yield from self._go_straight(target)
-            yield from self._turn(wrap_angle(math.atan2(n[1], n[0]) - self.estimate.theta))
-        yield from self._drive(inset + self.options.wall_gap + 0.8)
-        self.counters["traversals"] += 1
-        if self.state.collided:
-            yield from self._drive(-0.3, sense=False)
-            return False
-        return True
+        facing = math.atan2(n[1], n[0])
+        yield self._phase("traverse", passage=passage.id)
+        # Where the door really is may be off by a hand's width: on contact with a jamb, back
+        # off and try again a little to either side.
+        for shift in (0.0, 0.12, -0.12, 0.24, -0.24):
+            approach = passage.xy - n * inset + t * shift
+            ok = yield from self._go_to(approach, here_space)
+            if not ok:
+                continue
+            yield from self._relocalize(here_space, "before passage")
+            yield from self._turn(wrap_angle(facing - self.estimate.theta))
+            if self.options.pose_correction:
+                r, event = self._fire(self.ring, "ring")
+                yield event
+                fix = self._correct_position(here_space, r, "before passage")
+                if fix is not None:
+                    yield fix
+            # Square up on the door line, then drive through.
+            lateral = float((self.estimate.xy - passage.xy) @ t) - shift
+            if abs(lateral) > 0.03:
+                yield from self._go_straight(self.estimate.xy - t * lateral)
+            yield from self._turn(wrap_angle(facing - self.estimate.theta))
+            yield from self._drive(inset + self.options.wall_gap + 0.8)
+            self.counters["traversals"] += 1
+            if not self.state.collided:
+                return True
+            yield from self._drive(-0.4, sense=False)
+        return False
 
     def _navigate(self, goal: int) -> Generator[Event, None, bool]:
         """Go from the current space to space ``goal`` through explored passages."""

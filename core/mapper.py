@@ -124,13 +124,38 @@ class Space:
         dx, dy = (float(d) for d in np.asarray(delta, dtype=np.float64))
         return replace(self, x=self.x + dx, y=self.y + dy)
 
-    def to_dict(self, frame: Pose2 | None = None) -> dict[str, Any]:
-        """SPEC §5 room entry, with the centre expressed through ``frame`` (map ← this frame)."""
-        x, y = (self.x, self.y) if frame is None else frame.apply(np.array([self.x, self.y]))
+    def in_frame(self, frame: Pose2) -> Space:
+        """The same rectangle expressed through ``frame`` (new ← this), θ kept canonical.
+
+        When the turn takes θ out of (−π/4, π/4], the sides are relabelled: width and
+        height swap, and so do the walls' support flags.
+        """
+        pose = frame @ self.pose
+        turns = round(pose.theta / (math.pi / 2))
+        theta = pose.theta - turns * (math.pi / 2)
+        if theta <= -math.pi / 4:
+            theta += math.pi / 2
+            turns -= 1
+        k = turns % 4
+        # The old wall that becomes each new wall, for k quarter turns (WALLS order: r t l b).
+        flags = tuple(self.supported[(i - k) % 4] for i in range(4))
+        width, height = (self.width, self.height) if k % 2 == 0 else (self.height, self.width)
+        return replace(
+            self,
+            x=pose.x,
+            y=pose.y,
+            theta=theta,
+            width=width,
+            height=height,
+            supported=(flags[0], flags[1], flags[2], flags[3]),
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """SPEC §5 room entry."""
         return {
             "id": self.id,
-            "x": float(x),
-            "y": float(y),
+            "x": self.x,
+            "y": self.y,
             "width": self.width,
             "height": self.height,
             "theta": self.theta,
@@ -159,9 +184,14 @@ class Passage:
         """The passage's centre in the map frame [m]."""
         return np.array([self.x, self.y])
 
-    def to_dict(self, frame: Pose2 | None = None) -> dict[str, Any]:
-        """SPEC §5 passage entry (``frame`` as in :meth:`Space.to_dict`)."""
-        x, y = (self.x, self.y) if frame is None else frame.apply(self.xy)
+    def in_frame(self, frame: Pose2, origin: Space) -> Passage:
+        """The passage through ``frame``; ``origin`` is its space, already in that frame."""
+        x, y = frame.apply(self.xy)
+        wall, offset, _ = origin.nearest_wall((x, y))
+        return replace(self, x=float(x), y=float(y), wall=wall, offset=offset)
+
+    def to_dict(self) -> dict[str, Any]:
+        """SPEC §5 passage entry."""
         return {
             "id": self.id,
             "from": self.origin,
@@ -169,8 +199,8 @@ class Passage:
             "wall": self.wall,
             "offset": self.offset,
             "width": self.width,
-            "x": float(x),
-            "y": float(y),
+            "x": self.x,
+            "y": self.y,
             "traversable": self.traversable,
         }
 
@@ -296,9 +326,15 @@ class HybridMap:
             node = here
         return path[::-1]
 
-    def to_dict(self, frame: Pose2 | None = None) -> dict[str, Any]:
-        """The rooms and passages of SPEC §5, through ``frame`` (map ← this frame)."""
+    def in_frame(self, frame: Pose2) -> HybridMap:
+        """The whole map expressed through ``frame`` (new ← this)."""
+        spaces = {s.id: s.in_frame(frame) for s in self.spaces}
+        passages = tuple(p.in_frame(frame, spaces[p.origin]) for p in self.passages)
+        return HybridMap(tuple(spaces[s.id] for s in self.spaces), passages)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The rooms and passages of SPEC §5."""
         return {
-            "rooms": [s.to_dict(frame) for s in self.spaces],
-            "passages": [p.to_dict(frame) for p in self.passages],
+            "rooms": [s.to_dict() for s in self.spaces],
+            "passages": [p.to_dict() for p in self.passages],
         }

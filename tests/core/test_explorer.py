@@ -29,7 +29,8 @@ def test_every_builtin_plan_is_explored_to_the_end(name: str) -> None:
     m = explorer.map_dict()
     json.dumps(m, allow_nan=False)  # no NaN or infinity anywhere
     assert m["format"] == "roomgraph.map/1"
-    assert m["rooms"][0]["x"] == 0.0 and m["rooms"][0]["y"] == 0.0  # the map origin
+    assert abs(m["rooms"][0]["x"]) < 1e-9 and abs(m["rooms"][0]["y"]) < 1e-9  # the map origin
+    assert abs(m["rooms"][0]["theta"]) < 1e-9  # and its axes
     score = score_map(m, Truth.from_plan(plan))
     assert score.room_recall > 0 and score.room_precision is not None
 

@@ -106,3 +106,16 @@ def test_routes_go_through_explored_passages() -> None:
     assert m.space_at((10.5, 0.5)) == m.space(1)
     with pytest.raises(ValueError, match="no space 9"):
         m.space(9)
+
+
+def test_a_map_seen_through_a_quarter_turn_keeps_its_walls() -> None:
+    space = Space(0, 2.0, 1.0, 0.1, 6.0, 4.0, supported=(True, False, True, True))
+    door = place_passage(space, 0, "right", 0.5, 0.9, True)
+    m = HybridMap((space,), (door,))
+    turned = m.in_frame(Pose2(1.0, -2.0, math.pi / 2 + 0.2))
+    s, p = turned.spaces[0], turned.passages[0]
+    assert -math.pi / 4 < s.theta <= math.pi / 4
+    assert (s.width, s.height) == (4.0, 6.0)  # relabelled: the old width runs along v now
+    assert s.supported == (True, True, False, True)  # the old top (unseen) is now the left
+    assert (p.wall, p.offset) == ("top", pytest.approx(-0.5))
+    assert np.allclose(s.wall_point(p.wall, p.offset), p.xy)
