@@ -666,9 +666,17 @@ class Explorer:
     # ---- pose correction --------------------------------------------------------------------
 
     def _correct_position(self, space: Space, ranges: FloatArray, reason: str) -> Event | None:
-        """Recompute the position from one ring firing against ``space``."""
+        """Recompute the position from one ring firing against ``space``.
+
+        Readings toward a wall the fit never saw (out of range, an open side) are left out:
+        the rectangle says nothing reliable about where that wall is.
+        """
         before = self.estimate
-        fix = position_by_proportion(space, before, self._beam_dirs(self.ring, ranges))
+        beams = []
+        for angle, dist in self._beam_dirs(self.ring, ranges):
+            wall = round(wrap_angle(angle - space.theta) / (math.pi / 2)) % 4
+            beams.append((angle, dist if space.supported[wall] else None))
+        fix = position_by_proportion(space, before, beams)
         if fix.used_u == 0 and fix.used_v == 0:
             return None
         self.estimate = fix.pose
@@ -1007,8 +1015,11 @@ class Explorer:
         t = origin.tangent(passage.wall)
         facing = math.atan2(n[1], n[0])
         yield self._phase("traverse", passage=passage.id)
-        # Where the door really is may be off by a hand's width: on contact with a jamb, back
-        # off and try again a little to either side.
+        door = passage.xy - n * (inset - 0.8)  # the opening in the wall on this side
+        if self.options.pose_correction:
+            yield from self._locate_door(door, n, passage.width, here_space)
+        # Where the door really is may still be off by a hand's width: on contact with a jamb,
+        # back off and try again a little to either side.
         for shift in (0.0, 0.12, -0.12, 0.24, -0.24):
             approach = passage.xy - n * inset + t * shift
             ok = yield from self._go_to(approach, here_space)
@@ -1033,6 +1044,55 @@ class Explorer:
                 return True
             yield from self._drive(-0.4, sense=False)
         return False
+
+    def _locate_door(
+        self, door: FloatArray, n: FloatArray, width: float, space: Space
+    ) -> Generator[Event, None, bool]:
+        """Find a mapped door again with the side sonar and correct the pose along its wall.
+
+        The robot drives along the wall past the door, at the follow distance, with the wall
+        on its right; where the side sonar's readings go long and come back, the opening
+        starts and ends. The middle of that stretch is the door, a landmark whose place in
+        the map is known: the difference is the robot's error along the wall.
+        """
+        d = self.options.follow_distance
+        right = self.ring[RIGHT]
+        target = d - (right.x * math.cos(right.yaw) + right.y * math.sin(right.yaw))
+        along = np.array([-n[1], n[0]])  # driving this way keeps the wall on the right
+        lead = width / 2 + 1.0
+        start = door - n * d - along * lead
+        ok = yield from self._go_to(start, space)
+        if not ok:
+            return False
+        heading = math.atan2(along[1], along[0])
+        yield from self._turn(wrap_angle(heading - self.estimate.theta))
+        coords: list[float] = []
+        ranges: list[float] = []
+        travelled = 0.0
+        while travelled < 2 * lead:
+            nxt = self.estimate.xy + 0.05 * np.array(
+                [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
+            )
+            if not self._segment_free(self.estimate.xy, nxt, clearance=0.02):
+                return False
+            yield from self._drive(0.05, chunk=0.05, sense=False)
+            travelled += 0.05
+            r, event = self._fire(self.ring, "ring")
+            yield event
+            coords.append(float((self.estimate.xy - door) @ along))
+            ranges.append(float(r[RIGHT]))
+        found = find_openings(np.array(coords), np.array(ranges), np.full(len(coords), target))
+        found = [o for o in found if abs(o.width - width) < 0.5]
+        if not found:
+            return False
+        best = min(found, key=lambda o: abs(o.centre))
+        if abs(best.centre) > 0.6:
+            return False
+        before = self.estimate
+        shift = -best.centre * along  # the door is where the map says; the robot is not
+        self.estimate = Pose2(before.x + float(shift[0]), before.y + float(shift[1]), before.theta)
+        yield self._correction_event(before, "door")
+        return True
 
     def _navigate(self, goal: int) -> Generator[Event, None, bool]:
         """Go from the current space to space ``goal`` through explored passages."""
