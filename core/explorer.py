@@ -223,6 +223,7 @@ class Explorer:
         self._frame = Pose2.identity()  # the first space's frame in the mapper's frame
         self._frame_fixed = False
         self._queue: deque[int] = deque()
+        self._tries: dict[int, int] = {}
         self._trajectory = _Trajectory()
         self._record()
         self._events = self._run()
@@ -504,67 +505,11 @@ class Explorer:
             yield from self._go_straight(self.estimate.xy + offset * (2.0 / dist))
             if self.state.collided:
                 return
-            yield from self._relocalize(space, "leg")
-
-    def _relocalize(self, space: Space, reason: str) -> Iterator[Event]:
-        """Correct the whole pose from one sweep matched against ``space``'s walls.
-
-        The sweep's points are fitted with the Hough transform at the space's own size and
-        within ±5° of its orientation; the difference between that rectangle and the mapped
-        one is the pose error. An axis on which neither wall was seen is left as it was.
-        """
-        if not self.options.pose_correction:
-            return
-        self.counters["sweeps"] += 1
-        ranges, event = self._fire(self.sweep, "sweep")
-        yield event
-        pts = self._beam_points(self.sweep, ranges)[np.isfinite(ranges)]
-        if len(pts) < 8:
-            return
-        cell = self.options.cell
-        base = space.theta - math.radians(5.0)
-        local = Pose2(0.0, 0.0, -base).apply(pts)
-        w = round(space.width / cell) * cell
-        h = round(space.height / cell) * cell
-        grid = HoughGrid(
-            cell=cell,
-            theta_step_deg=0.5,
-            theta_max_deg=10.0,
-            width_min=w,
-            width_max=w,
-            height_min=h,
-            height_max=h,
-            band=self.options.band,
-        )
-        try:
-            fit = fit_rectangle(local, grid)
-        except ValueError:
-            return
-        left, right, bottom, top = fit.side_votes
-        need = 10
-        seen_u = left >= need or right >= need
-        seen_v = bottom >= need or top >= need
-        if not (seen_u or seen_v):
-            return
-        seen = Pose2(0.0, 0.0, base) @ Pose2(fit.x, fit.y, fit.theta)  # as this sweep saw it
-        # The rectangle's angle may come out a quarter turn off; take the one nearest.
-        turn = round(wrap_angle(space.theta - seen.theta) / (math.pi / 2)) * (math.pi / 2)
-        seen = seen @ Pose2(0.0, 0.0, turn)
-        correction = space.pose @ seen.inverse()
-        fixed = correction @ self.estimate
-        # Keep the old estimate along an axis of the space no wall pinned.
-        rel_old = self.estimate.relative_to(space.pose)
-        rel_new = fixed.relative_to(space.pose)
-        swap = abs(math.remainder(turn, math.pi)) > 1e-9
-        pin_u, pin_v = (seen_v, seen_u) if swap else (seen_u, seen_v)
-        rel = Pose2(
-            rel_new.x if pin_u else rel_old.x, rel_new.y if pin_v else rel_old.y, rel_new.theta
-        )
-        if rel.distance_to(rel_old) > 0.5:
-            return  # not believable: keep the estimate
-        before = self.estimate
-        self.estimate = space.pose @ rel
-        yield self._correction_event(before, reason)
+            r, event = self._fire(self.ring, "ring")
+            yield event
+            fix = self._correct_position(space, r, "leg")
+            if fix is not None:
+                yield fix
 
     def _go_to(
         self, target: FloatArray, space: Space | None = None
@@ -642,7 +587,7 @@ class Explorer:
             theta_step_deg=opts.theta_step_deg if near is None else 0.5,
             band=opts.band,
             min_size=1.0,
-            max_size=min(40.0, 2 * opts.max_range + 4.0),
+            max_size=min(40.0, float(np.hypot(*np.ptp(local, axis=0))) + opts.cell),
         )
         if near is not None:
             grid = replace(grid, theta_max_deg=6.0)
@@ -771,8 +716,14 @@ class Explorer:
         found: list[tuple[str, float, float]] = []
         for _wall, centre_xy, width in openings:
             w, offset, dist = space.nearest_wall(centre_xy)
-            if dist < 0.8:
+            if dist >= 0.8:
+                continue
+            # The same opening seen twice (a wall driven again after a detour): keep one.
+            twin = next((f for f in found if f[0] == w and abs(f[1] - offset) < 0.5), None)
+            if twin is None:
                 found.append((w, offset, width))
+            elif width > twin[2]:
+                found[found.index(twin)] = (w, offset, width)
 
         if entry is not None:
             entry_xy = entry.xy
@@ -903,9 +854,10 @@ class Explorer:
             ranges.append(side)
             wall_seen = math.isfinite(side) and abs(side - target) < 0.3
             if wall_seen:
-                # Keep the distance: steer gently toward the target range.
-                steer = -0.5 * math.atan2(side - target, 1.0)
-                yield from self._turn(steer)
+                # Keep the distance: hold a heading a little toward (or away from) the wall,
+                # in proportion to the range error, never more than 10° off the wall's line.
+                lean = max(-0.17, min(0.17, 0.5 * (side - target)))
+                yield from self._turn(wrap_angle(heading - lean - self.estimate.theta))
                 expected = self._distance_to_wall(space, wall) - (d - target)
                 if abs(side - expected) < 0.25:
                     resid_s.append(travelled)
@@ -1025,7 +977,6 @@ class Explorer:
             ok = yield from self._go_to(approach, here_space)
             if not ok:
                 continue
-            yield from self._relocalize(here_space, "before passage")
             yield from self._turn(wrap_angle(facing - self.estimate.theta))
             if self.options.pose_correction:
                 r, event = self._fire(self.ring, "ring")
@@ -1068,6 +1019,8 @@ class Explorer:
         yield from self._turn(wrap_angle(heading - self.estimate.theta))
         coords: list[float] = []
         ranges: list[float] = []
+        resid_s: list[float] = []
+        resid: list[float] = []
         travelled = 0.0
         while travelled < 2 * lead:
             nxt = self.estimate.xy + 0.05 * np.array(
@@ -1080,7 +1033,18 @@ class Explorer:
             r, event = self._fire(self.ring, "ring")
             yield event
             coords.append(float((self.estimate.xy - door) @ along))
-            ranges.append(float(r[RIGHT]))
+            side = float(r[RIGHT])
+            ranges.append(side)
+            expected = float((door - self.estimate.xy) @ n) - (d - target)
+            if math.isfinite(side) and abs(side - expected) < 0.25:
+                resid_s.append(travelled)
+                resid.append(side - expected)
+        # The wall beside the door, driven along, also gives the heading.
+        delta = heading_error_from_residuals(resid_s, resid, min_span=0.6)
+        if delta is not None:
+            before = self.estimate
+            self.estimate = Pose2(before.x, before.y, before.theta + delta)
+            yield self._correction_event(before, "heading from wall")
         found = find_openings(np.array(coords), np.array(ranges), np.full(len(coords), target))
         found = [o for o in found if abs(o.width - width) < 0.5]
         if not found:
@@ -1123,16 +1087,21 @@ class Explorer:
                 self.map = self.map.with_passage(replace(passage, dest=known.id))
                 yield self._event("passage_found", {"passage": self._passage_dict(passage.id)})
                 continue
-            ok = yield from self._navigate(passage.origin)
-            if ok:
-                ok = yield from self._traverse(passage, forward=True)
+            reached = yield from self._navigate(passage.origin)
+            if not reached:
+                # Not this passage's fault: try it again later, from wherever the robot is.
+                tries = self._tries.get(passage.id, 0) + 1
+                self._tries[passage.id] = tries
+                if tries < 3:
+                    self._queue.append(passage.id)
+                    continue
+            ok = reached and (yield from self._traverse(passage, forward=True))
             if not ok:
                 self.map = self.map.with_passage(replace(passage, traversable=False))
                 yield self._event("passage_found", {"passage": self._passage_dict(passage.id)})
                 continue
             yield from self._explore_space(entry=passage)
         self.phase = "done"
-        self.current = self.current
         yield self._event(
             "done",
             {
