@@ -13,15 +13,25 @@ import json
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
 from core.explorer import ExploreOptions, Explorer
-from core.floorplan import FloorPlan, PlanError, builtin_names, builtin_plan, load_plan
+from core.floorplan import PlanError, builtin_names, builtin_plan, load_plan
+from core.geometry import Pose2
 from core.hough import HoughGrid, fit_rectangle
 from core.metrics import Truth, score_map
+from core.occupancy import (
+    benchmark_truth,
+    load_occupancy,
+    start_pose,
+    truth_from_segmentation,
+    world_from_occupancy,
+)
+from core.world import World
 
 EXIT_BAD_INPUT = 2
 
@@ -95,44 +105,66 @@ def _fit(args: argparse.Namespace) -> int:
     return 0
 
 
-def load_world_plan(world: str) -> FloorPlan:
-    """The floor plan named by ``world``: a built-in plan's name or a floor-plan JSON file.
+@dataclass(frozen=True)
+class LoadedWorld:
+    """What ``explore`` runs in: the world, where the robot starts, and the truth to score."""
+
+    name: str
+    world: World
+    start: Pose2
+    truth: Truth | None
+
+
+def load_world(world: str, robot_radius: float = 0.25) -> LoadedWorld:
+    """The world named by ``world``: a built-in plan, a floor-plan JSON or a map YAML.
 
     Raises
     ------
     UsageError
-        No such plan or file, or a plan that breaks the rules (every problem listed).
+        No such plan or file, or a plan or map that breaks the rules (every problem listed).
     """
     if world in builtin_names():
-        return builtin_plan(world)
+        plan = builtin_plan(world)
+        return LoadedWorld(plan.name, World.from_plan(plan), plan.start, Truth.from_plan(plan))
     path = Path(world)
-    if path.suffix.lower() in (".yaml", ".yml"):
-        raise UsageError(f"{world}: occupancy-map worlds are not supported yet")
     if not path.exists():
         names = ", ".join(builtin_names())
         raise UsageError(f"{world}: no such file, and not a built-in plan ({names})")
+    if path.suffix.lower() in (".yaml", ".yml"):
+        try:
+            occ = load_occupancy(path)
+            space = world_from_occupancy(occ)
+            start = start_pose(occ, robot_radius)
+            truth = (
+                benchmark_truth(truth_from_segmentation(occ))
+                if occ.ground_truth is not None
+                else None
+            )
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+        return LoadedWorld(occ.name, space, start, truth)
     try:
-        return load_plan(path)
+        plan = load_plan(path)
     except PlanError as exc:
         raise UsageError(str(exc)) from None
+    return LoadedWorld(plan.name, World.from_plan(plan), plan.start, Truth.from_plan(plan))
 
 
 def _explore(args: argparse.Namespace) -> int:
-    plan = load_world_plan(args.world)
     if args.seed < 0:
         raise UsageError(f"--seed must be a whole number >= 0, got {args.seed}")
+    loaded = load_world(args.world)
     try:
         options = ExploreOptions(
             seed=args.seed, anchors=not args.no_anchors, pose_correction=not args.no_pose_correction
         )
-        explorer = Explorer.from_plan(plan, options)
+        explorer = Explorer(loaded.world, loaded.start, options, name=loaded.name)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     start = time.process_time()
     events = explorer.run()
     cpu = time.process_time() - start
     result = explorer.map_dict()
-    score = score_map(result, Truth.from_plan(plan))
     text = json.dumps(result, allow_nan=False, separators=(",", ":"))
     if args.out:
         out = Path(args.out)
@@ -146,15 +178,20 @@ def _explore(args: argparse.Namespace) -> int:
     else:
         sys.stdout.write(text + "\n")
     errors = explorer.pose_errors()
-    centre = score.mean_centre_error
+    if loaded.truth is not None:
+        score = score_map(result, loaded.truth)
+        centre = score.mean_centre_error
+        found = (
+            f"rooms {len(score.matched)}/{len(result['rooms'])} matched of "
+            f"{loaded.truth.n_rooms} true, doors {len(score.door_matches)}/"
+            f"{len(result['passages'])} matched of {loaded.truth.n_doors} true, mean centre "
+            f"error {'n/a' if centre is None else f'{centre:.2f} m'}"
+        )
+    else:
+        found = f"rooms {len(result['rooms'])}, passages {len(result['passages'])} (no truth)"
     sys.stderr.write(
-        f"{plan.name}: rooms {len(score.matched)}/{len(result['rooms'])} matched of "
-        f"{len(plan.rooms)} true, "
-        f"doors {len(score.door_matches)}/{len(result['passages'])} matched of "
-        f"{len(plan.doors)} true, mean centre error "
-        f"{'n/a' if centre is None else f'{centre:.2f} m'}, final pose error "
-        f"{errors['corrected']:.2f} m (odometry {errors['odometry']:.2f} m), "
-        f"{events} events in {cpu:.1f} s CPU ({explorer.reason})\n"
+        f"{loaded.name}: {found}, final pose error {errors['corrected']:.2f} m (odometry "
+        f"{errors['odometry']:.2f} m), {events} events in {cpu:.1f} s CPU ({explorer.reason})\n"
     )
     return 0
 
@@ -186,7 +223,9 @@ def build_parser() -> argparse.ArgumentParser:
     fit.set_defaults(run=_fit)
 
     explore = sub.add_parser("explore", help="explore a world and write its map JSON")
-    explore.add_argument("world", help="a built-in plan's name or a floor-plan JSON file")
+    explore.add_argument(
+        "world", help="a built-in plan's name, a floor-plan JSON file or a map_server YAML"
+    )
     explore.add_argument("--seed", type=int, default=0, help="random seed (0)")
     explore.add_argument("--no-anchors", action="store_true", help="place spaces by odometry")
     explore.add_argument("--no-pose-correction", action="store_true", help="odometry only")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -48,3 +49,20 @@ def test_explore_bad_input(
     assert main(args) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "ipa"
+
+
+def test_explore_a_real_building_floor(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    floor = DATA / "office_f.yaml"
+    if not floor.exists():
+        if os.environ.get("CI"):
+            pytest.fail(f"{floor} is missing: CI must have ../shared/data")
+        pytest.skip(f"{floor} is not here (the shared data sits beside the repository)")
+    out = tmp_path / "map.json"
+    assert main(["explore", str(floor), "--out", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert len(data["rooms"]) >= 1 and data["stats"]["done"]
+    err = capsys.readouterr().err
+    assert "office_f" in err and "of" in err and "true" in err
