@@ -224,6 +224,7 @@ class Explorer:
         self._frame_fixed = False
         self._queue: deque[int] = deque()
         self._tries: dict[int, int] = {}
+        self._beyond: tuple[FloatArray, FloatArray] | None = None
         self._trajectory = _Trajectory()
         self._record()
         self._events = self._run()
@@ -576,6 +577,10 @@ class Explorer:
         """Fit the space's rectangle; with ``near`` [rad], within ±3° of that orientation."""
         pts = np.concatenate(points) if points else np.zeros((0, 2))
         pts = pts[np.isfinite(pts).all(axis=1)]
+        if self._beyond is not None:
+            # Echoes from behind the wall the robot came through belong to the space it left.
+            door, normal = self._beyond
+            pts = pts[(pts - door) @ normal > 0.02]
         if len(pts) < 8:
             return None
         opts = self.options
@@ -688,8 +693,14 @@ class Explorer:
         # rectangle that the wall following starts from.
         points: list[FloatArray] = []
         scans: list[FloatArray] = []
+        self._beyond = None
+        if entry is not None:
+            parent = self.map.space(entry.origin)
+            self._beyond = (entry.xy, parent.normal(entry.wall))
         yield from self._sweep(points)
-        space = self._fit(points, space_id)
+        # With anchors, spaces share the first one's axes (the paper's rooms are parallel).
+        parallel = self.map.spaces[0].theta if self.options.anchors and self.map.spaces else None
+        space = self._fit(points, space_id, near=parallel)
         if space is None:
             return None
         yield self._room_event(space, final=False)
@@ -1010,13 +1021,14 @@ class Explorer:
         right = self.ring[RIGHT]
         target = d - (right.x * math.cos(right.yaw) + right.y * math.sin(right.yaw))
         along = np.array([-n[1], n[0]])  # driving this way keeps the wall on the right
-        lead = width / 2 + 1.0
+        lead = width / 2 + 1.5
         start = door - n * d - along * lead
         ok = yield from self._go_to(start, space)
         if not ok:
             return False
         heading = math.atan2(along[1], along[0])
         yield from self._turn(wrap_angle(heading - self.estimate.theta))
+        yield from self._seek_wall(heading, target, d - self.ring[FRONT].x)
         coords: list[float] = []
         ranges: list[float] = []
         resid_s: list[float] = []
@@ -1039,7 +1051,10 @@ class Explorer:
             if math.isfinite(side) and abs(side - expected) < 0.25:
                 resid_s.append(travelled)
                 resid.append(side - expected)
-        # The wall beside the door, driven along, also gives the heading.
+            if math.isfinite(side) and abs(side - target) < 0.3:
+                lean = max(-0.17, min(0.17, 0.5 * (side - target)))
+                yield from self._turn(wrap_angle(heading - lean - self.estimate.theta))
+        # The wall beside the door, driven along, also gives the heading and the distance.
         delta = heading_error_from_residuals(resid_s, resid, min_span=0.6)
         if delta is not None:
             before = self.estimate
@@ -1050,10 +1065,12 @@ class Explorer:
         if not found:
             return False
         best = min(found, key=lambda o: abs(o.centre))
-        if abs(best.centre) > 0.6:
+        if abs(best.centre) > 1.0:
             return False
         before = self.estimate
         shift = -best.centre * along  # the door is where the map says; the robot is not
+        if len(resid) >= 5:
+            shift = shift - float(np.median(resid)) * n
         self.estimate = Pose2(before.x + float(shift[0]), before.y + float(shift[1]), before.theta)
         yield self._correction_event(before, "door")
         return True
