@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from numba import njit
 
 from core.correction import heading_error_from_residuals, position_by_proportion
 from core.doors import find_openings
@@ -157,6 +158,33 @@ class _Trajectory:
     true: list[tuple[float, float, float]] = field(default_factory=list)
     odom: list[tuple[float, float, float]] = field(default_factory=list)
     estimate: list[tuple[float, float, float]] = field(default_factory=list)
+
+
+@njit(cache=True, nogil=True)
+def _swept_clear(a: FloatArray, b: FloatArray, segments: FloatArray, radius: float) -> bool:
+    """Whether the segment a–b keeps at least ``radius`` from every segment [m]."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    dd = dx * dx + dy * dy
+    for k in range(segments.shape[0]):
+        px, py = segments[k, 0, 0], segments[k, 0, 1]
+        ex, ey = segments[k, 1, 0] - px, segments[k, 1, 1] - py
+        denom = dx * ey - dy * ex
+        wx, wy = px - a[0], py - a[1]
+        if abs(denom) > 1e-12:
+            t = (wx * ey - wy * ex) / denom
+            u = (wx * dy - wy * dx) / denom
+            if 0.0 <= t <= 1.0 and 0.0 <= u <= 1.0:
+                return False  # the path crosses a wall
+        ee = ex * ex + ey * ey
+        for cx, cy in ((a[0], a[1]), (b[0], b[1])):  # path ends to the wall
+            s = 0.0 if ee == 0 else min(1.0, max(0.0, ((cx - px) * ex + (cy - py) * ey) / ee))
+            if math.hypot(px + s * ex - cx, py + s * ey - cy) < radius:
+                return False
+        for cx, cy in ((px, py), (px + ex, py + ey)):  # wall ends to the path
+            s = 0.0 if dd == 0 else min(1.0, max(0.0, ((cx - a[0]) * dx + (cy - a[1]) * dy) / dd))
+            if math.hypot(a[0] + s * dx - cx, a[1] + s * dy - cy) < radius:
+                return False
+    return True
 
 
 def _pose_tuple(p: Pose2) -> tuple[float, float, float]:
@@ -480,12 +508,17 @@ class Explorer:
         return (self.state.true @ self.estimate.inverse()).apply(points)
 
     def _segment_free(self, a: FloatArray, b: FloatArray, clearance: float = 0.08) -> bool:
-        """Whether the robot can drive from ``a`` to ``b`` (mapper frame) without contact."""
-        length = float(np.hypot(*(b - a)))
-        n = max(2, math.ceil(length / 0.05) + 1)
-        line = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
-        hits = self.world.collides_many(self._true_of(line), self.options.robot_radius + clearance)
-        return not bool(hits.any())
+        """Whether the robot can drive from ``a`` to ``b`` (mapper frame) without contact.
+
+        The simulator's stand-in for a real robot's bumpers and local obstacle avoidance: the
+        disc swept along the true path must keep ``clearance`` from every wall, and both ends
+        must stand in free space.
+        """
+        ends = self._true_of(np.stack([a, b]))
+        radius = self.options.robot_radius + clearance
+        if bool(self.world.collides_many(ends, radius).any()):
+            return False
+        return bool(_swept_clear(ends[0], ends[1], self.world.segments, radius))
 
     def _go_straight(self, target: FloatArray) -> Iterator[Event]:
         dx, dy = target - self.estimate.xy
