@@ -874,7 +874,9 @@ class Explorer:
         travelled = 0.0
         direction = np.array([math.cos(heading), math.sin(heading)])
         detours = 0
-        yield from self._seek_wall(heading, target, stop_front)
+        # The rectangle says how far the wall can be; a little more, never through a door.
+        reach = max(0.3, self._distance_to_wall(space, wall) - d + 0.6)
+        yield from self._seek_wall(heading, target, stop_front, reach)
         while travelled < 40.0:
             nxt = self.estimate.xy + step * np.array(
                 [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
@@ -944,15 +946,21 @@ class Explorer:
             out.append((start, end, o.width + beam))
         return out
 
-    def _seek_wall(self, heading: float, target: float, stop_front: float) -> Iterator[Event]:
-        """If the side sonar does not see the wall to follow, drive to it first."""
+    def _seek_wall(
+        self, heading: float, target: float, stop_front: float, reach: float = 8.0
+    ) -> Iterator[Event]:
+        """If the side sonar does not see the wall to follow, drive to it first.
+
+        At most ``reach`` metres: where the side sonar sees nothing because the robot stands
+        in front of a door, it must not drive through it.
+        """
         r, event = self._fire(self.ring, "ring")
         yield event
         side = float(r[RIGHT])
         if math.isfinite(side) and abs(side - target) < 0.3:
             return
         yield from self._turn(-math.pi / 2)
-        for _ in range(80):
+        for _ in range(max(1, round(reach / 0.1))):
             nxt = self.estimate.xy + 0.1 * np.array(
                 [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
             )
@@ -1061,7 +1069,7 @@ class Explorer:
             return False
         heading = math.atan2(along[1], along[0])
         yield from self._turn(wrap_angle(heading - self.estimate.theta))
-        yield from self._seek_wall(heading, target, d - self.ring[FRONT].x)
+        yield from self._seek_wall(heading, target, d - self.ring[FRONT].x, reach=0.8)
         coords: list[float] = []
         ranges: list[float] = []
         resid_s: list[float] = []
