@@ -1020,12 +1020,15 @@ class Explorer:
         facing = math.atan2(n[1], n[0])
         yield self._phase("traverse", passage=passage.id)
         door = passage.xy - n * (inset - 0.8)  # the opening in the wall on this side
-        if self.options.pose_correction:
-            yield from self._locate_door(door, n, passage.width, here_space)
+        # Find the door with the side sonar first. With pose correction the pose is fixed on
+        # it; without, the robot only aims at where its sonar found it (its map belief stays
+        # odometry's), as a reactive door-passing behaviour would.
+        seen = yield from self._locate_door(door, n, passage.width, here_space)
+        aim = passage.xy if seen is None or self.options.pose_correction else passage.xy - seen
         # Where the door really is may still be off by a hand's width: on contact with a jamb,
         # back off and try again a little to either side.
         for shift in (0.0, 0.12, -0.12, 0.24, -0.24):
-            approach = passage.xy - n * inset + t * shift
+            approach = aim - n * inset + t * shift
             ok = yield from self._go_to(approach, here_space)
             if not ok:
                 continue
@@ -1037,7 +1040,7 @@ class Explorer:
                 if fix is not None:
                     yield fix
             # Square up on the door line, then drive through.
-            lateral = float((self.estimate.xy - passage.xy) @ t) - shift
+            lateral = float((self.estimate.xy - aim) @ t) - shift
             if abs(lateral) > 0.03:
                 yield from self._go_straight(self.estimate.xy - t * lateral)
             yield from self._turn(wrap_angle(facing - self.estimate.theta))
@@ -1050,13 +1053,16 @@ class Explorer:
 
     def _locate_door(
         self, door: FloatArray, n: FloatArray, width: float, space: Space
-    ) -> Generator[Event, None, bool]:
+    ) -> Generator[Event, None, FloatArray | None]:
         """Find a mapped door again with the side sonar and correct the pose along its wall.
 
         The robot drives along the wall past the door, at the follow distance, with the wall
         on its right; where the side sonar's readings go long and come back, the opening
         starts and ends. The middle of that stretch is the door, a landmark whose place in
         the map is known: the difference is the robot's error along the wall.
+
+        Returns (as the generator's value) that error as a vector [m] (map frame), or None
+        when the door was not found; the pose is corrected only with pose correction on.
         """
         d = self.options.follow_distance
         right = self.ring[RIGHT]
@@ -1066,7 +1072,7 @@ class Explorer:
         start = door - n * d - along * lead
         ok = yield from self._go_to(start, space)
         if not ok:
-            return False
+            return None
         heading = math.atan2(along[1], along[0])
         yield from self._turn(wrap_angle(heading - self.estimate.theta))
         yield from self._seek_wall(heading, target, d - self.ring[FRONT].x, reach=0.8)
@@ -1080,7 +1086,7 @@ class Explorer:
                 [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
             )
             if not self._segment_free(self.estimate.xy, nxt, clearance=0.02):
-                return False
+                return None
             yield from self._drive(0.05, chunk=0.05, sense=False)
             travelled += 0.05
             r, event = self._fire(self.ring, "ring")
@@ -1097,24 +1103,27 @@ class Explorer:
                 yield from self._turn(wrap_angle(heading - lean - self.estimate.theta))
         # The wall beside the door, driven along, also gives the heading and the distance.
         delta = heading_error_from_residuals(resid_s, resid, min_span=0.6)
-        if delta is not None:
+        if delta is not None and self.options.pose_correction:
             before = self.estimate
             self.estimate = Pose2(before.x, before.y, before.theta + delta)
             yield self._correction_event(before, "heading from wall")
         found = find_openings(np.array(coords), np.array(ranges), np.full(len(coords), target))
         found = [o for o in found if abs(o.width - width) < 0.5]
         if not found:
-            return False
+            return None
         best = min(found, key=lambda o: abs(o.centre))
         if abs(best.centre) > 1.0:
-            return False
-        before = self.estimate
+            return None
         shift = -best.centre * along  # the door is where the map says; the robot is not
         if len(resid) >= 5:
             shift = shift - float(np.median(resid)) * n
-        self.estimate = Pose2(before.x + float(shift[0]), before.y + float(shift[1]), before.theta)
-        yield self._correction_event(before, "door")
-        return True
+        if self.options.pose_correction:
+            before = self.estimate
+            self.estimate = Pose2(
+                before.x + float(shift[0]), before.y + float(shift[1]), before.theta
+            )
+            yield self._correction_event(before, "door")
+        return np.asarray(shift, dtype=np.float64)
 
     def _navigate(self, goal: int) -> Generator[Event, None, bool]:
         """Go from the current space to space ``goal`` through explored passages."""
