@@ -32,6 +32,7 @@ from core.occupancy import (
     world_from_occupancy,
 )
 from core.world import World
+from server.eval_cli import add_eval_parser
 
 EXIT_BAD_INPUT = 2
 
@@ -238,6 +239,8 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--viewer-port", type=int, default=8080)
     serve.add_argument("--db", type=Path, default=None, help="plan database (SQLite) path")
     serve.set_defaults(run=_serve)
+
+    add_eval_parser(sub, UsageError)
     return parser
 
 

@@ -1,0 +1,156 @@
+"""``roomgraph eval``: explore worlds with several seeds, score the maps, write a report.
+
+::
+
+    roomgraph eval WORLD... [--seeds N] [--workers K] [--cluster ADDRESS] [--out DIR]
+                   [--max-events E]
+
+WORLD is a built-in plan's name, a floor-plan JSON or a ``map_server`` YAML. The runs go to a
+local process pool of K workers (default: one per CPU), or with ``--cluster`` to a Dask
+scheduler (``tcp://host:8786``; ``local`` starts a local Dask cluster of K workers). DIR
+(default ``roomgraph-eval``) receives ``report.md``, ``metrics.csv``, ``metrics.json`` and
+``figures/`` (:mod:`core.evaluation`). Progress goes to stderr: a bar redrawn in place when
+stderr is a terminal, otherwise one line per finished run; then one summary line. A world
+that cannot be loaded is an error row in the report, not a failure of the command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO, Any
+
+from core.evaluation import MAX_SEEDS, RunResult, evaluate
+
+#: Width of the progress bar, in characters between the brackets.
+BAR_WIDTH = 30
+
+
+def progress_printer(stream: IO[str] | None = None) -> Callable[[int, int, RunResult], None]:
+    """A progress callback for :func:`core.evaluation.evaluate` that writes to ``stream``.
+
+    Parameters
+    ----------
+    stream : text stream, optional
+        Default ``sys.stderr`` (looked up on each call).
+
+    Returns
+    -------
+    callable
+        ``(done, total, result)``: on a terminal, redraws ``\\r[#####     ] 12/36`` and ends
+        the line after the last run; otherwise writes ``[12/36] WORLD seed S: ok`` (or the
+        error) on a line of its own.
+    """
+
+    def report(done: int, total: int, result: RunResult) -> None:
+        out = sys.stderr if stream is None else stream
+        tty = bool(getattr(out, "isatty", lambda: False)())
+        if tty:
+            filled = BAR_WIDTH * done // max(total, 1)
+            bar = "#" * filled + " " * (BAR_WIDTH - filled)
+            out.write(f"\r[{bar}] {done}/{total}")
+            if done == total:
+                out.write("\n")
+        else:
+            row = result.row
+            if result.ok:
+                what = f"ok, {row['events']} events, {'finished' if row['finished'] else 'budget'}"
+            else:
+                what = f"error: {result.error}"
+            out.write(f"[{done}/{total}] {row['name']} seed {result.seed}: {what}\n")
+        out.flush()
+
+    return report
+
+
+def run_eval(args: argparse.Namespace) -> int:
+    """Run ``roomgraph eval`` with parsed arguments; returns the exit status (0).
+
+    Raises
+    ------
+    ValueError
+        Bad arguments (one sentence: what is wrong), a cluster that cannot be reached, or a
+        report that cannot be written.
+    """
+    if args.seeds < 1 or args.seeds > MAX_SEEDS:
+        raise ValueError(f"--seeds must be a whole number from 1 to {MAX_SEEDS}, got {args.seeds}")
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be a whole number >= 1, got {args.workers}")
+    if args.max_events is not None and args.max_events < 1:
+        raise ValueError(f"--max-events must be a whole number >= 1, got {args.max_events}")
+    if args.cluster is not None and not args.cluster.strip():
+        raise ValueError("--cluster needs a scheduler address (tcp://host:8786) or 'local'")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} exists and is not a folder")
+    try:
+        report = evaluate(
+            list(args.world),
+            seeds=args.seeds,
+            workers=args.workers,
+            cluster=args.cluster,
+            out_dir=out,
+            progress=progress_printer(),
+            max_events=args.max_events,
+        )
+    except OSError as exc:
+        raise ValueError(f"cannot write the report to {out}: {exc}") from None
+    failed = len(report.errors)
+    sys.stderr.write(
+        f"{len(report.runs)} runs of {len(report.worlds)} world(s) on {report.backend}, "
+        f"{failed} failed; report in {out / 'report.md'}\n"
+    )
+    return 0
+
+
+def add_eval_parser(
+    subparsers: Any, error: Callable[[str], Exception] | None = None
+) -> argparse.ArgumentParser:
+    """Register ``eval`` on a ``roomgraph`` command line.
+
+    Parameters
+    ----------
+    subparsers
+        What ``ArgumentParser.add_subparsers`` returned.
+    error : callable, optional
+        Turns the message of a bad-input ``ValueError`` into the exception the command line
+        reports (e.g. ``server.cli.UsageError``); default: let the ``ValueError`` through.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``eval`` parser; its ``run`` default is the handler.
+    """
+    parser: argparse.ArgumentParser = subparsers.add_parser(
+        "eval", help="explore worlds with several seeds and write a report with metrics"
+    )
+    parser.add_argument(
+        "world", nargs="+", help="built-in plan names, floor-plan JSON or map YAML files"
+    )
+    parser.add_argument("--seeds", type=int, default=3, help="runs per world, seeds 0…N-1 (3)")
+    parser.add_argument(
+        "--workers", type=int, default=None, help="local worker processes (one per CPU)"
+    )
+    parser.add_argument(
+        "--cluster",
+        default=None,
+        metavar="ADDRESS",
+        help="run on this Dask scheduler (tcp://host:8786), or 'local' for a local Dask cluster",
+    )
+    parser.add_argument("--out", default="roomgraph-eval", help="report folder (roomgraph-eval)")
+    parser.add_argument(
+        "--max-events", type=int, default=None, help="step budget of each run (the default's)"
+    )
+
+    def handler(args: argparse.Namespace) -> int:
+        try:
+            return run_eval(args)
+        except ValueError as exc:
+            if error is None:
+                raise
+            raise error(str(exc)) from None
+
+    parser.set_defaults(run=handler)
+    return parser

@@ -1,0 +1,253 @@
+"""Batch evaluation: a process pool and a Dask cluster give the same rows; the report files;
+error rows; occupancy-map worlds and their truth; bad arguments."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+from core import evaluation
+from core.evaluation import (
+    ROW_FIELDS,
+    TIMING_FIELDS,
+    Report,
+    RunResult,
+    evaluate,
+    map_svg,
+    pose_svg,
+    run_one,
+)
+
+WORLDS = ["empty_room", "cluttered"]
+SEEDS = 2
+IPA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "ipa"
+SVG = "{http://www.w3.org/2000/svg}"
+
+
+@pytest.fixture(scope="module")
+def pooled(tmp_path_factory: pytest.TempPathFactory) -> Report:
+    seen: list[tuple[int, int, str, int]] = []
+
+    def progress(done: int, total: int, result: RunResult) -> None:
+        seen.append((done, total, result.world, result.seed))
+
+    out = tmp_path_factory.mktemp("pool")
+    report = evaluate(WORLDS, seeds=SEEDS, workers=2, cluster=None, out_dir=out, progress=progress)
+    assert [d for d, _, _, _ in seen] == [1, 2, 3, 4] and {t for _, t, _, _ in seen} == {4}
+    assert sorted((w, s) for _, _, w, s in seen) == sorted(
+        (w, s) for w in WORLDS for s in range(SEEDS)
+    )
+    return report
+
+
+def test_pool_runs_every_world_and_seed_in_order(pooled: Report) -> None:
+    assert pooled.backend == "a process pool (2 workers)"
+    assert [(r.world, r.seed) for r in pooled.runs] == [
+        (w, s) for w in WORLDS for s in range(SEEDS)
+    ]
+    assert not pooled.errors
+    for run in pooled.runs:
+        row = run.row
+        assert tuple(row) == ROW_FIELDS
+        assert row["status"] == "ok" and row["error"] is None and row["truth"] == "plan"
+        assert row["finished"] is True and row["events"] > 0 and row["cpu_s"] >= 0
+        assert row["map_rooms"] >= 1 and row["truth_rooms"] >= 1
+        assert 0 <= row["room_recall"] <= 1 and row["all_room_recall"] == row["room_recall"]
+        assert row["final_pose_error_corrected_m"] is not None
+    assert [s.world for s in pooled.worlds] == WORLDS
+    assert all(s.means["ok"] == SEEDS and s.means["finished"] == 1.0 for s in pooled.worlds)
+
+
+def test_runs_are_deterministic_in_this_process(pooled: Report) -> None:
+    again = RunResult.from_payload("cluttered", 1, run_one("cluttered", 1))
+    assert again.metrics(timings=False) == pooled.runs[3].metrics(timings=False)
+
+
+def test_dask_local_cluster_gives_the_same_metrics(pooled: Report, tmp_path: Path) -> None:
+    pytest.importorskip("distributed", reason="the Dask distributed package is not installed")
+    dasked = evaluate(WORLDS, seeds=SEEDS, workers=2, cluster="local", out_dir=tmp_path)
+    assert dasked.backend == "a local Dask cluster (2 workers)"
+    assert dasked.rows(timings=False) == pooled.rows(timings=False)
+
+
+def test_report_files(pooled: Report) -> None:
+    out = pooled.out_dir
+    names = {p.relative_to(out).as_posix() for p in pooled.files}
+    assert {"report.md", "metrics.csv", "metrics.json"} <= names
+    for world in WORLDS:
+        assert {f"figures/{world}_map.svg", f"figures/{world}_pose.svg"} <= names
+    md = (out / "report.md").read_text()
+    assert md.startswith("# roomgraph evaluation")
+    assert "## Summary" in md and all(f"## {w}" in md for w in WORLDS)
+    assert md.count("| **mean** |") == len(WORLDS)
+    assert "(figures/empty_room_map.svg)" in md and "(figures/cluttered_pose.svg)" in md
+    with (out / "metrics.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == len(WORLDS) * SEEDS and tuple(rows[0]) == ROW_FIELDS
+    assert [(r["world"], int(r["seed"])) for r in rows] == [(r.world, r.seed) for r in pooled.runs]
+    assert rows[0]["finished"] == "true" and float(rows[0]["room_recall"]) == pytest.approx(
+        pooled.runs[0].row["room_recall"]
+    )
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["format"] == "roomgraph.eval/1" and doc["seeds"] == SEEDS
+    assert doc["timing_fields"] == list(TIMING_FIELDS)
+    assert [{k: r[k] for k in ROW_FIELDS} for r in doc["runs"]] == pooled.rows()
+    assert all(r["error_vs_distance"]["bin_m"] == 5.0 for r in doc["runs"])
+    assert set(doc["summary"]) == set(WORLDS)
+    for path in pooled.files:
+        if path.suffix == ".svg":
+            root = ET.parse(path).getroot()
+            assert root.tag == f"{SVG}svg" and root.get("viewBox")
+            assert oct(path.stat().st_mode & 0o777) == "0o644"
+
+
+def test_map_figure_draws_truth_and_map(pooled: Report) -> None:
+    root = ET.parse(pooled.out_dir / "figures" / "cluttered_map.svg").getroot()
+    groups = {g.get("id"): g for g in root.iter(f"{SVG}g")}
+    first = pooled.runs[2]
+    assert first.map is not None and first.scene is not None
+    assert len(groups["truth-rooms"]) == 2  # the plan's two rooms
+    assert len(groups["map-rooms"]) == len(first.map["rooms"])
+    assert len(groups["passages"]) == len(first.map["passages"])
+    assert root.find(f"{SVG}path[@id='walls']") is not None
+
+
+def test_figures_of_hand_made_data_are_well_formed() -> None:
+    part = {
+        "rooms": [{"id": 0, "x": 0.0, "y": 0.0, "width": 2.0, "height": 1.0, "theta": 0.1}],
+        "passages": [{"id": 0, "from": 0, "to": None, "x": 1.0, "y": 0.0, "width": 0.8}],
+        "map_to_world": {"x": 5.0, "y": 5.0, "theta": 0.0},
+    }
+    scene = {"walls": [[[4.0, 4.5], [6.0, 4.5]]], "rooms": [], "doors": [[6.0, 5.0]]}
+    root = ET.fromstring(map_svg(part, scene, title="a & b <c>"))
+    x0, y0, w, h = (float(v) for v in root.get("viewBox", "").split())
+    assert x0 < 4.0 and x0 + w > 6.0 and y0 < -5.5 < y0 + h  # y is drawn flipped
+    chart = ET.fromstring(
+        pose_svg([(0, {"distance": [0.0, 1.0, 2.0], "odometry": [0.0, 0.5, None],
+                       "corrected": [0.0, 0.1, 0.2]})])
+    )  # fmt: skip
+    assert len(chart.findall(f"{SVG}polyline")) == 2
+    empty = ET.fromstring(map_svg({"rooms": [], "passages": []}, {}))
+    assert empty.tag == f"{SVG}svg"
+
+
+def test_a_missing_world_is_an_error_row(tmp_path: Path) -> None:
+    bad = tmp_path / "broken.json"
+    bad.write_text('{"format": "roomgraph.floorplan/1", "name": "x", "rooms": []}')
+    report = evaluate(
+        ["no_such_world.json", str(bad), "empty_room"],
+        seeds=1,
+        workers=1,
+        out_dir=tmp_path / "out",
+    )
+    assert report.backend == "this process"
+    missing, broken, fine = report.runs
+    assert not missing.ok and "no such file, and not a built-in plan" in (missing.error or "")
+    assert not broken.ok and "a plan needs at least one room" in (broken.error or "")
+    assert fine.ok and len(report.errors) == 2
+    assert missing.row["world"] == "no_such_world.json" and missing.row["finished"] is None
+    md = (tmp_path / "out" / "report.md").read_text()
+    assert "| 0 | error: ValueError: no_such_world.json: no such file" in md
+    assert "(2 failed)" in md
+    rows = list(csv.DictReader((tmp_path / "out" / "metrics.csv").read_text().splitlines()))
+    assert [r["status"] for r in rows] == ["error", "error", "ok"]
+
+
+def test_budget_is_passed_to_every_run(tmp_path: Path) -> None:
+    report = evaluate(["empty_room"], seeds=1, workers=1, out_dir=tmp_path, max_events=50)
+    row = report.runs[0].row
+    assert row["events"] == 50 and row["finished"] is False and row["reason"] == "budget"
+    assert "step budget 50 events" in (tmp_path / "report.md").read_text()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"worlds": []}, "at least one world"),
+        ({"worlds": "empty_room"}, "at least one world"),
+        ({"worlds": [""]}, "non-empty"),
+        ({"seeds": 0}, "seeds"),
+        ({"seeds": True}, "seeds"),
+        ({"workers": 0}, "workers"),
+        ({"max_events": 0}, "max_events"),
+        ({"cluster": " "}, "cluster"),
+    ],
+)
+def test_bad_arguments(tmp_path: Path, kwargs: dict[str, object], message: str) -> None:
+    args: dict[str, object] = {"worlds": ["empty_room"], "seeds": 1, "workers": 1}
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=message):
+        evaluate(out_dir=tmp_path / "out", **args)  # type: ignore[arg-type]
+    assert not (tmp_path / "out" / "report.md").exists()
+
+
+def test_out_dir_that_is_a_file(tmp_path: Path) -> None:
+    target = tmp_path / "file"
+    target.write_text("x")
+    with pytest.raises(ValueError, match="not a folder"):
+        evaluate(["empty_room"], seeds=1, workers=1, out_dir=target)
+
+
+def test_unreachable_scheduler(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    pytest.importorskip("distributed", reason="the Dask distributed package is not installed")
+    monkeypatch.setattr(evaluation, "CONNECT_TIMEOUT", 0.5)
+    with pytest.raises(
+        ValueError, match=r"cannot connect to the Dask scheduler at tcp://127\.0\.0\.1:9"
+    ):
+        evaluate(["empty_room"], seeds=1, cluster="tcp://127.0.0.1:9", out_dir=tmp_path)
+
+
+# --------------------------------------------------------------------------------------------
+# Occupancy-map worlds (the ipa floors in ../shared/data)
+
+
+@pytest.fixture(scope="module")
+def ipa() -> Path:
+    if not IPA.is_dir():
+        if os.environ.get("CI"):
+            pytest.fail(f"CI is set but the shared data folder {IPA} is missing")
+        pytest.skip(f"no shared data at {IPA} (a fresh clone without ../shared/data)")
+    return IPA
+
+
+def test_occupancy_world_is_scored_against_the_benchmark_truth(ipa: Path) -> None:
+    world = str(ipa / "Freiburg52_scan.yaml")
+    payload = run_one(world, 0, max_events=300, scene=True)
+    row = payload["row"]
+    assert row["status"] == "ok", row["error"]
+    assert row["truth"] == "benchmark" and row["name"] == "Freiburg52_scan"
+    assert row["events"] == 300 and row["finished"] is False
+    # 10 rooms in the segmentation, 9 of them at least 4 m² and rectangular enough.
+    assert row["all_truth_rooms"] == 10 and row["truth_rooms"] == 9
+    assert row["floor_area_m2"] > 100
+    scene = payload["scene"]
+    assert len(scene["rooms"]) == 9 and len(scene["ignored_rooms"]) == 1
+    assert len(scene["walls"]) > 50
+
+
+def test_furniture_floor_takes_its_truth_from_the_plain_floor(ipa: Path) -> None:
+    plain = run_one(str(ipa / "lab_b_scan.yaml"), 0, max_events=50)["row"]
+    furnished = run_one(str(ipa / "lab_b_scan_furnitures.yaml"), 0, max_events=50)["row"]
+    assert furnished["status"] == "ok", furnished["error"]
+    assert furnished["name"] == "lab_b_scan_furnitures"
+    for key in ("truth_rooms", "truth_doors", "all_truth_rooms", "all_truth_doors"):
+        assert furnished[key] == plain[key]
+
+
+def test_occupancy_world_without_ground_truth_scores_the_pose_only(tmp_path: Path) -> None:
+    from core.explorer import ExploreOptions, Explorer
+    from core.exports import write_map_server
+    from core.floorplan import builtin_plan
+
+    explorer = Explorer.from_plan(builtin_plan("empty_room"), ExploreOptions(seed=0))
+    explorer.run()
+    yaml_path = write_map_server(explorer.map_dict(), tmp_path, name="room")
+    row = run_one(str(yaml_path), 0, max_events=200)["row"]
+    assert row["status"] == "ok", row["error"]
+    assert row["truth"] == "none" and row["truth_rooms"] is None and row["room_recall"] is None
+    assert row["final_pose_error_corrected_m"] is not None

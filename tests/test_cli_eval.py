@@ -1,0 +1,131 @@
+"""``roomgraph eval``: the report files, progress on stderr, error rows, status 2 for bad input."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import pytest
+
+from core.evaluation import RunResult
+from server.cli import UsageError
+from server.eval_cli import BAR_WIDTH, add_eval_parser, progress_printer
+
+
+def main(argv: Sequence[str]) -> int:
+    """``roomgraph`` with only ``eval`` registered, reporting errors as ``server.cli.main``."""
+    parser = argparse.ArgumentParser(prog="roomgraph", exit_on_error=False)
+    add_eval_parser(parser.add_subparsers(dest="command", required=True), UsageError)
+    try:
+        args = parser.parse_args(argv)
+        status: int = args.run(args)
+    except (UsageError, argparse.ArgumentError) as exc:
+        sys.stderr.write(f"roomgraph: {exc}\n")
+        return 2
+    return status
+
+
+def test_eval_writes_the_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "report"
+    status = main(
+        ["eval", "empty_room", "missing.json", "--seeds", "2", "--workers", "1", "--out", str(out)]
+    )
+    assert status == 0
+    assert {p.name for p in out.iterdir()} == {
+        "report.md",
+        "metrics.csv",
+        "metrics.json",
+        "figures",
+    }
+    assert {p.name for p in (out / "figures").iterdir()} == {
+        "empty_room_map.svg",
+        "empty_room_pose.svg",
+    }
+    rows = list(csv.DictReader((out / "metrics.csv").read_text().splitlines()))
+    assert [(r["world"], r["seed"], r["status"]) for r in rows] == [
+        ("empty_room", "0", "ok"),
+        ("empty_room", "1", "ok"),
+        ("missing.json", "0", "error"),
+        ("missing.json", "1", "error"),
+    ]
+    assert json.loads((out / "metrics.json").read_text())["seeds"] == 2
+    err = capsys.readouterr().err.splitlines()
+    # Not a terminal: one line per finished run, then the summary.
+    assert len(err) == 5
+    assert err[0].startswith("[1/4] empty_room seed 0: ok, ")
+    assert any("missing seed" in line and "error: ValueError" in line for line in err)
+    assert err[-1].startswith("4 runs of 2 world(s) on this process, 2 failed; report in ")
+
+
+def test_eval_through_a_process_pool(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "pool"
+    assert main(["eval", "empty_room", "--seeds", "2", "--workers", "2", "--out", str(out)]) == 0
+    assert "on a process pool (2 workers)" in capsys.readouterr().err
+    assert (out / "report.md").read_text().count("| **mean** |") == 1
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_bar_on_a_terminal() -> None:
+    stream = _Terminal()
+    show = progress_printer(stream)
+    result = RunResult("w", 0, {"status": "ok", "name": "w", "events": 1, "finished": True})
+    for done in range(1, 5):
+        show(done, 4, result)
+    text = stream.getvalue()
+    half = "#" * (BAR_WIDTH // 2) + " " * (BAR_WIDTH - BAR_WIDTH // 2)
+    assert text.startswith("\r[" + "#" * (BAR_WIDTH // 4) + " " * (BAR_WIDTH - BAR_WIDTH // 4))
+    assert f"\r[{half}] 2/4" in text
+    assert text.endswith(f"\r[{'#' * BAR_WIDTH}] 4/4\n") and text.count("\n") == 1
+
+
+def test_progress_lines_elsewhere() -> None:
+    stream = io.StringIO()
+    failed = RunResult("x.yaml", 1, {"status": "error", "name": "x", "error": "ValueError: no"})
+    progress_printer(stream)(3, 7, failed)
+    assert stream.getvalue() == "[3/7] x seed 1: error: ValueError: no\n"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["eval", "empty_room", "--seeds", "0"], "--seeds must be"),
+        (["eval", "empty_room", "--workers", "0"], "--workers must be"),
+        (["eval", "empty_room", "--max-events", "0"], "--max-events must be"),
+        (["eval", "empty_room", "--cluster", ""], "--cluster needs"),
+        (["eval", "empty_room", "--out", "FILE"], "exists and is not a folder"),
+    ],
+)
+def test_eval_bad_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str], message: str
+) -> None:
+    target = tmp_path / "file"
+    target.write_text("x")
+    args = [str(target) if a == "FILE" else a for a in args]
+    if "--out" not in args:
+        args += ["--out", str(tmp_path / "out")]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_roomgraph_main_runs_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The real console script, once ``server.cli`` registers the subcommand."""
+    from server.cli import main as roomgraph
+
+    out = tmp_path / "r"
+    assert (
+        roomgraph(["eval", "empty_room", "--seeds", "1", "--workers", "1", "--out", str(out)]) == 0
+    )
+    assert (out / "report.md").is_file()
+    assert roomgraph(["eval", "empty_room", "--seeds", "0", "--out", str(out)]) == 2
+    assert "--seeds must be" in capsys.readouterr().err
