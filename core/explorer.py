@@ -698,6 +698,17 @@ class Explorer:
         points.append(pts[np.isfinite(ranges)])
         yield event
 
+    def _wander(self, distance: float) -> Iterator[Event]:
+        """Drive ``distance`` in the first free direction, turning a quarter turn at a time."""
+        for _ in range(4):
+            ahead = self.estimate.xy + distance * np.array(
+                [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
+            )
+            if self._segment_free(self.estimate.xy, ahead, clearance=0.1):
+                yield from self._drive(distance)
+                return
+            yield from self._turn(math.pi / 2)
+
     def _scan_target(self, space: Space) -> FloatArray | None:
         """A random reachable position well inside ``space``, favouring unseen walls."""
         margin = 0.7
@@ -734,6 +745,13 @@ class Explorer:
         # With anchors, spaces share the first one's axes (the paper's rooms are parallel).
         parallel = self.map.spaces[0].theta if self.options.anchors and self.map.spaces else None
         space = self._fit(points, space_id, near=parallel)
+        for _ in range(6):
+            if space is not None:
+                break
+            # Nothing in sonar range (the middle of a large hall): move and look again.
+            yield from self._wander(2.0)
+            yield from self._sweep(points)
+            space = self._fit(points, space_id, near=parallel)
         if space is None:
             return None
         yield self._room_event(space, final=False)
