@@ -215,6 +215,7 @@ def _scan(
     best_lh: np.ndarray,
     key: np.ndarray,
     stats: np.ndarray,
+    max_scored: int,
 ) -> None:
     """Score every outline of one (θ, parity) whose pair bound can still win.
 
@@ -272,6 +273,8 @@ def _scan(
                     r0 = r + r_off
                     r1 = q + r_off
                     stats[2] += 1
+                    if stats[2] > max_scored:
+                        return  # over the work budget: the caller reports it
                     votes = (
                         _box(col_ptr, col_rows, c0 - w, c0 + w, r0 - w, r1 + w)
                         + _box(col_ptr, col_rows, c1 - w, c1 + w, r0 - w, r1 + w)
@@ -300,11 +303,13 @@ def search(
     h_step: int,
     band: int,
     stats: np.ndarray,
+    max_scored: int,
 ) -> np.ndarray:
     """Exact argmax of the rectangle accumulator; returns (m, L, H, a, b, votes) as int64.
 
     ``stats`` (int64, 3) receives the number of (θ, parity) combinations opened, those whose
-    pairs were searched, and the outlines scored exactly.
+    pairs were searched, and the outlines scored exactly. The search stops once more than
+    ``max_scored`` outlines were scored; ``stats[2]`` then tells the caller so.
     """
     n_theta = cos_t.shape[0]
     n = x.shape[0]
@@ -364,6 +369,8 @@ def search(
     qu = np.empty(n, dtype=np.int64)
     qv = np.empty(n, dtype=np.int64)
     for t in range(n_combo):
+        if stats[2] > max_scored:
+            break
         combo = combo_order[t]
         bound = combo_bound[combo]
         if bound < 0:
@@ -435,6 +442,7 @@ def search(
                 best_lh,
                 key,
                 stats,
+                max_scored,
             )
 
     result = np.empty(6, dtype=np.int64)

@@ -47,6 +47,8 @@ MEMORY_BUDGET = 512 * 2**20
 WORK_BUDGET = 200_000_000
 #: Votes the brute force may cast before it is refused: beyond this it would run for hours.
 BRUTE_FORCE_BUDGET = 2_000_000_000
+#: Outlines the fast search may score before it gives up on a flat accumulator (seconds).
+SCORE_BUDGET = 10_000_000
 #: Fewest points a rectangle can be fitted to.
 MIN_POINTS = 4
 
@@ -419,7 +421,9 @@ def fit_rectangle(
     Raises
     ------
     ValueError
-        Bad points (shape, NaN or inf, fewer than 4) or a search over the memory or work budget.
+        Bad points (shape, NaN or inf, fewer than 4), a search over the memory or work budget,
+        or points so unstructured that no rectangle stands out within ``SCORE_BUDGET`` scored
+        outlines (a few seconds): a fit that cannot find a rectangle says so.
 
     Notes
     -----
@@ -459,8 +463,14 @@ def fit_rectangle_stats(
             h_step,
             int(grid.band),
             stats,
+            SCORE_BUDGET,
         )
     )
+    if stats[2] > SCORE_BUDGET:
+        raise ValueError(
+            f"no rectangle stands out in these {len(pts)} points: the accumulator is too flat "
+            f"to search within {SCORE_BUDGET:,} scored outlines (points without structure?)"
+        )
     return _result(pts, grid, m, size_l, size_h, a, b, votes), SearchStats(*(int(v) for v in stats))
 
 

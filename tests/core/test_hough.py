@@ -302,3 +302,10 @@ def test_oversized_search_is_refused_before_allocation() -> None:
         fit_rectangle(many, fine)
     with pytest.raises(ValueError, match="brute force would cast"):
         brute_force_rectangle(pts, HoughGrid(cell=0.01, width_min=1, width_max=9, height_max=9))
+
+
+def test_points_without_structure_get_a_reason_not_a_hang() -> None:
+    pts = np.random.default_rng(1).uniform(-4, 4, size=(20_000, 2))
+    grid = HoughGrid.for_points(pts, cell=0.1, theta_step_deg=2)
+    with pytest.raises(ValueError, match="no rectangle stands out"):
+        fit_rectangle(pts, grid)

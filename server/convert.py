@@ -1,0 +1,126 @@
+"""Conversions between the wire schemas (:mod:`server.schemas`) and the domain (:mod:`core`).
+
+The one place where a request body becomes a core value and a core value becomes a response
+body. Core refuses what breaks its rules with ``ValueError`` (``PlanError`` for plans); these
+functions let it through for the error handlers, adding where in the body it happened.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from core.events import Event
+from core.floorplan import FloorPlan, PlanError
+from core.hough import HoughGrid, RectangleFit
+from server.errors import Unprocessable, problems_error
+from server.schemas import EventOut, FitOut, FloorPlanIn, GridIn, GridOut
+
+# --------------------------------------------------------------------------------------------
+# Floor plans
+
+
+def plan_from_schema(body: FloorPlanIn, where: Sequence[str | int] | None = None) -> FloorPlan:
+    """Validate a plan body against SPEC §2.
+
+    Raises
+    ------
+    Unprocessable
+        Every rule the plan breaks, each located at ``where`` + its JSON path.
+    """
+    try:
+        return FloorPlan.from_dict(body.model_dump(mode="json"))
+    except PlanError as exc:
+        n = len(exc.problems)
+        summary = f"invalid floor plan: {n} problem{'s' if n != 1 else ''}"
+        raise problems_error(exc.problems, where or ["body"], summary) from None
+
+
+def plan_to_schema(plan: FloorPlan) -> FloorPlanIn:
+    """The wire form of a plan; ``plan_from_schema(plan_to_schema(p)) == p``."""
+    return FloorPlanIn.model_validate(plan.to_dict())
+
+
+def plan_from_stored(data: dict[str, Any]) -> FloorPlan:
+    """A plan read back from the database (written by this service, so valid)."""
+    return FloorPlan.from_dict(data)
+
+
+# --------------------------------------------------------------------------------------------
+# The rectangle fit
+
+
+def points_from_schema(points: list[list[float]]) -> npt.NDArray[np.float64]:
+    """(N, 2) float64 [m]; an empty list stays (0, 2) so core names the problem."""
+    return np.asarray(points, dtype=np.float64).reshape(-1, 2)
+
+
+def grid_from_schema(body: GridIn, points: npt.NDArray[np.float64]) -> HoughGrid:
+    """The :class:`HoughGrid` of a request; sizes left out span 4 cells to the extent.
+
+    Raises
+    ------
+    ValueError
+        A grid core refuses (sizes not multiples of the cell, an empty range, …).
+    """
+    fields = {
+        "width_min": body.width_min,
+        "width_max": body.width_max,
+        "height_min": body.height_min,
+        "height_max": body.height_max,
+    }
+    if any(v is None for v in fields.values()):
+        if len(points) == 0:
+            raise ValueError("need at least 4 points to fit a rectangle, got 0")
+        auto = HoughGrid.for_points(
+            points, cell=body.cell, theta_step_deg=body.theta_step_deg, band=body.band
+        )
+        for name, value in fields.items():
+            if value is None:
+                fields[name] = getattr(auto, name)
+    try:
+        return HoughGrid(
+            cell=body.cell,
+            theta_step_deg=body.theta_step_deg,
+            theta_max_deg=body.theta_max_deg,
+            width_step=body.width_step,
+            height_step=body.height_step,
+            band=body.band,
+            **{k: float(v) for k, v in fields.items() if v is not None},
+        )
+    except (OverflowError, ArithmeticError) as exc:
+        raise Unprocessable(f"grid: numbers out of range: {exc}") from None
+
+
+def fit_to_schema(fit: RectangleFit, grid: HoughGrid) -> FitOut:
+    numbers = (fit.x, fit.y, fit.theta, fit.width, fit.height)
+    if not all(math.isfinite(v) for v in numbers):
+        raise Unprocessable("the fit produced a non-finite number: the points are degenerate")
+    return FitOut(
+        x=fit.x,
+        y=fit.y,
+        theta=fit.theta,
+        width=fit.width,
+        height=fit.height,
+        votes=fit.votes,
+        side_votes=list(fit.side_votes),
+        points=fit.points,
+        grid=GridOut(**grid.to_dict()),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Events
+
+
+def event_to_schema(event: Event) -> EventOut:
+    return EventOut(seq=event.seq, kind=event.kind, data=event.data)
+
+
+def event_to_dict(event: Event) -> dict[str, Any]:
+    """``{"seq", "kind", "data"}``: the SSE ``data`` of an event."""
+    return event.to_dict()

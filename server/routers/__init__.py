@@ -1,0 +1,1 @@
+"""The HTTP routes, one router per resource; each validates, calls a service, returns a schema."""
