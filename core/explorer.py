@@ -807,11 +807,11 @@ class Explorer:
                     seen = space.wall_point(wall, offset)
                 delta = anchor_delta(entry, seen, space, wall, self.options.wall_gap)
                 space = space.moved(delta)
+                before = self.estimate
                 self.estimate = Pose2(
-                    self.estimate.x + float(delta[0]),
-                    self.estimate.y + float(delta[1]),
-                    self.estimate.theta,
+                    before.x + float(delta[0]), before.y + float(delta[1]), before.theta
                 )
+                yield self._correction_event(before, "anchor")
 
         if space_id == 0 and not self._frame_fixed:
             self._frame = space.pose

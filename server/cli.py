@@ -199,8 +199,15 @@ def _explore(args: argparse.Namespace) -> int:
 
 def _serve(args: argparse.Namespace) -> int:
     from server.serve import serve
+    from web.viewer import viewer_hook
 
-    return serve(host=args.host, port=args.port, viewer_port=args.viewer_port, db=args.db)
+    return serve(
+        host=args.host,
+        port=args.port,
+        viewer_port=args.viewer_port,
+        db=args.db,
+        hooks=[viewer_hook],
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -234,9 +241,11 @@ def build_parser() -> argparse.ArgumentParser:
     explore.set_defaults(run=_explore)
 
     serve = sub.add_parser("serve", help="start the HTTP service and the 3-D viewer")
-    serve.add_argument("--host", default="127.0.0.1")
-    serve.add_argument("--port", type=int, default=8000)
-    serve.add_argument("--viewer-port", type=int, default=8080)
+    serve.add_argument("--host", help="address to bind (127.0.0.1; ROOMGRAPH_HOST)")
+    serve.add_argument("--port", type=int, help="HTTP port (8000; ROOMGRAPH_PORT)")
+    serve.add_argument(
+        "--viewer-port", type=int, help="3-D viewer port (8080; ROOMGRAPH_VIEWER_PORT)"
+    )
     serve.add_argument("--db", type=Path, default=None, help="plan database (SQLite) path")
     serve.set_defaults(run=_serve)
 

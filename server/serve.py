@@ -66,15 +66,16 @@ def config(app: FastAPI, settings: Settings, **options: Any) -> uvicorn.Config:
 
 
 def serve(
-    host: str,
-    port: int,
-    viewer_port: int,
+    host: str | None,
+    port: int | None,
+    viewer_port: int | None,
     db: Path | None,
     hooks: Sequence[LifespanHook] = (),
 ) -> int:
     """Run the service until interrupted; returns the exit status.
 
     ``hooks`` are handed to :func:`server.app.create_app` (the viewer attaches that way).
+    Arguments left as None come from ``ROOMGRAPH_*`` variables, then from the defaults.
     """
     settings = Settings.from_env(host=host, port=port, viewer_port=viewer_port, db=db)
     app = create_app(settings, hooks=hooks)
