@@ -9,6 +9,7 @@ from fastapi import APIRouter, Header, Query, Response, status
 from fastapi.responses import JSONResponse
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
+from core.exports import map_to_geojson
 from server import export
 from server.convert import event_to_schema
 from server.deps import PlansDep, SessionDep, SessionsDep
@@ -38,7 +39,7 @@ BUSY: dict[int | str, dict[str, Any]] = {
 FULL: dict[int | str, dict[str, Any]] = {
     429: {"model": ErrorOut, "description": "Too many live sessions"}
 }
-MapFormat = Literal["json", "graphml", "node-link", "svg"]
+MapFormat = Literal["json", "graphml", "node-link", "svg", "geojson"]
 
 
 def _json_error(description: str) -> dict[str, Any]:
@@ -137,6 +138,7 @@ async def reset_session(session: SessionDep, sessions: SessionsDep) -> SessionSt
             "content": {
                 "application/graphml+xml": {"schema": {"type": "string"}},
                 "image/svg+xml": {"schema": {"type": "string"}},
+                "application/geo+json": {"schema": {"type": "object"}},
             },
         }
     },
@@ -148,7 +150,8 @@ async def get_map(
         MapFormat,
         Query(
             description="json: the map (SPEC §5); graphml or node-link: the room graph "
-            "(networkx); svg: a drawing, viewBox in metres, y up"
+            "(networkx); svg: a drawing, viewBox in metres, y up; geojson: spaces as "
+            "polygons and passages as points, local metres in the map frame"
         ),
     ] = "json",
 ) -> MapOut | NodeLinkOut | Response:
@@ -159,6 +162,8 @@ async def get_map(
         return Response(export.to_svg(data), media_type="image/svg+xml")
     if format == "node-link":
         return JSONResponse(export.to_node_link(data))
+    if format == "geojson":
+        return JSONResponse(map_to_geojson(data), media_type="application/geo+json")
     return MapOut.model_validate(data)
 
 

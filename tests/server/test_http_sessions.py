@@ -229,6 +229,16 @@ def test_map_formats(client: TestClient) -> None:
     first = [tuple(map(float, p.split(","))) for p in rooms[0].attrib["points"].split()]
     assert min(p[1] for p in first) == pytest.approx(-(room["y"] + room["height"] / 2), abs=1e-3)
 
+    geo = client.get(f"/sessions/{sid}/map", params={"format": "geojson"})
+    assert geo.headers["content-type"].startswith("application/geo+json")
+    features = geo.json()["features"]
+    spaces = [f for f in features if f["properties"]["kind"] == "space"]
+    assert len(spaces) == n and all(f["geometry"]["type"] == "Polygon" for f in spaces)
+    ring = spaces[0]["geometry"]["coordinates"][0]
+    assert ring[0] == ring[-1]  # closed
+    passages = [f for f in features if f["properties"]["kind"] == "passage"]
+    assert len(passages) == len(as_json["passages"])
+
     assert client.get(f"/sessions/{sid}/map", params={"format": "pdf"}).status_code == 422
 
 
