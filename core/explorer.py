@@ -892,9 +892,12 @@ class Explorer:
         travelled = 0.0
         direction = np.array([math.cos(heading), math.sin(heading)])
         detours = 0
-        # The rectangle says how far the wall can be; a little more, never through a door.
-        reach = max(0.3, self._distance_to_wall(space, wall) - d + 0.6)
-        yield from self._seek_wall(heading, target, stop_front, reach)
+        # Where the rectangle puts the wall at the follow distance, a long side reading is an
+        # opening, not a lost wall: seek the wall only when the fit says it is farther, and
+        # then not much farther than it says, never through a door.
+        away = self._distance_to_wall(space, wall)
+        if abs(away - d) > 0.35 or not space.supported[WALLS.index(wall)]:
+            yield from self._seek_wall(heading, target, stop_front, max(0.3, away - d + 0.6))
         while travelled < 40.0:
             nxt = self.estimate.xy + step * np.array(
                 [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
