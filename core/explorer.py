@@ -882,6 +882,11 @@ class Explorer:
         opts = self.options
         d, step = opts.follow_distance, 0.1
         right, front = self.ring[RIGHT], self.ring[FRONT]
+        # The wall ahead (driving along the bottom wall, the right one; and so on), and
+        # whether the fit saw it as well as the best-seen wall.
+        next_name = WALLS[["bottom", "right", "top", "left"].index(wall)]
+        votes = space.wall_votes
+        firm_ahead = votes[WALLS.index(next_name)] >= 0.5 * max(max(votes), 1)
         target = d - (right.x * math.cos(right.yaw) + right.y * math.sin(right.yaw))
         stop_front = d - front.x
         along: list[float] = []
@@ -945,6 +950,8 @@ class Explorer:
             ahead = float(r[FRONT])
             if ahead <= stop_front + 0.05:
                 break  # the next wall is at the follow distance: a corner
+            if firm_ahead and self._distance_to_wall(space, next_name) < d - 0.5:
+                break  # past a wall the fit saw well: the sonar looks through a door ahead
         if len(along) < 2:
             return []
         s = np.asarray(along)

@@ -45,6 +45,7 @@ class Space:
     votes: int = 0
     points: int = 0
     supported: tuple[bool, bool, bool, bool] = (True, True, True, True)
+    wall_votes: tuple[int, int, int, int] = (0, 0, 0, 0)
 
     @classmethod
     def from_fit(cls, space_id: int, fit: RectangleFit) -> Space:
@@ -63,6 +64,7 @@ class Space:
             votes=can.votes,
             points=can.points,
             supported=(right >= seen, top >= seen, left >= seen, bottom >= seen),
+            wall_votes=(right, top, left, bottom),
         )
 
     @property
@@ -139,6 +141,7 @@ class Space:
         k = turns % 4
         # The old wall that becomes each new wall, for k quarter turns (WALLS order: r t l b).
         flags = tuple(self.supported[(i - k) % 4] for i in range(4))
+        votes = tuple(self.wall_votes[(i - k) % 4] for i in range(4))
         width, height = (self.width, self.height) if k % 2 == 0 else (self.height, self.width)
         return replace(
             self,
@@ -148,6 +151,7 @@ class Space:
             width=width,
             height=height,
             supported=(flags[0], flags[1], flags[2], flags[3]),
+            wall_votes=(votes[0], votes[1], votes[2], votes[3]),
         )
 
     def to_dict(self) -> dict[str, Any]:
