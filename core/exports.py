@@ -58,7 +58,7 @@ import json
 import math
 import os
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -69,6 +69,9 @@ import numpy.typing as npt
 from core.geometry import FloatArray, Pose2, wrap_angle
 from core.metrics import rectangle_polygon
 from core.occupancy import FREE, OCCUPIED, UNKNOWN
+from core.validate import as_array as _list
+from core.validate import as_object as _mapping
+from core.validate import required as _get
 
 Int8Array = npt.NDArray[np.int8]
 Frame = Literal["map", "world"]
@@ -135,24 +138,6 @@ def _whole(value: object, path: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
         raise ValueError(f"{path}: must be an integer, got {value!r}")
     return int(value)
-
-
-def _get(obj: Mapping[str, Any], key: str, path: str) -> Any:
-    if key not in obj:
-        raise ValueError(f"{path}.{key}: required but missing" if path else f"{key}: missing")
-    return obj[key]
-
-
-def _mapping(value: object, path: str) -> Mapping[str, Any]:
-    if not isinstance(value, Mapping):
-        raise ValueError(f"{path}: must be an object, got {type(value).__name__}")
-    return value
-
-
-def _list(value: object, path: str) -> Sequence[Any]:
-    if not isinstance(value, list | tuple):
-        raise ValueError(f"{path}: must be an array, got {type(value).__name__}")
-    return value
 
 
 def _parse(data: object) -> tuple[tuple[_Space, ...], tuple[_Passage, ...], Pose2, str]:

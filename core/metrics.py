@@ -91,6 +91,9 @@ import numpy.typing as npt
 
 from core.floorplan import FloorPlan
 from core.geometry import FloatArray, Pose2, as_points, wrap_angle
+from core.validate import as_array as _array
+from core.validate import as_object as _object
+from core.validate import required as _key
 
 IntArray = npt.NDArray[np.int64]
 
@@ -770,24 +773,6 @@ class _Map:
     map_to_world: Pose2
     odom_to_world: Pose2 | None
     trajectory: _Trajectory | None
-
-
-def _key(obj: Mapping[str, Any], key: str, path: str) -> Any:
-    if key not in obj:
-        raise ValueError(f"{f'{path}.{key}' if path else key}: required but missing")
-    return obj[key]
-
-
-def _object(value: object, path: str) -> Mapping[str, Any]:
-    if not isinstance(value, Mapping):
-        raise ValueError(f"{path}: must be an object, got {type(value).__name__}")
-    return value
-
-
-def _array(value: object, path: str) -> Sequence[Any]:
-    if not isinstance(value, list | tuple):
-        raise ValueError(f"{path}: must be an array, got {type(value).__name__}")
-    return value
 
 
 def _int(value: object, path: str) -> int:
