@@ -51,6 +51,8 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
+from core.validate import finite_number as _finite_number
+
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
@@ -101,15 +103,6 @@ def wrap_angle(angle: float | FloatArray) -> float | FloatArray:
     elif rem <= -math.pi:
         rem += TWO_PI
     return rem
-
-
-def _finite_number(value: object, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    out = float(value)
-    if not math.isfinite(out):
-        raise ValueError(f"{name} must be finite, got {out!r}")
-    return out
 
 
 @dataclass(frozen=True)

@@ -32,19 +32,11 @@ from typing import Any
 import numpy as np
 
 from core.geometry import Pose2, wrap_angle
+from core.validate import finite_number as _num
 from core.world import World
 
 #: Default robot radius [m] (a Pioneer P3-DX: RobotRadius 250 mm).
 ROBOT_RADIUS = 0.25
-
-
-def _num(value: object, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    out = float(value)
-    if not math.isfinite(out):
-        raise ValueError(f"{name} must be finite, got {out!r}")
-    return out
 
 
 @dataclass(frozen=True)

@@ -89,6 +89,7 @@ import numpy.typing as npt
 from numba import njit
 
 from core.geometry import ENDPOINT_EPS, PARALLEL_EPS, FloatArray, Pose2, wrap_angle
+from core.validate import finite_number as _num
 from core.world import SIGHT_TOL, World
 
 #: 30° [rad], the classic Polaroid beam width.
@@ -97,15 +98,6 @@ DEFAULT_FOV = math.radians(30.0)
 #: Echo kinds, as stored in :attr:`SonarReading.kind`.
 KINDS = ("none", "wall", "corner", "edge", "phantom", "diffuse")
 _NONE, _PHANTOM = 0, 4
-
-
-def _num(value: object, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    out = float(value)
-    if not math.isfinite(out):
-        raise ValueError(f"{name} must be finite, got {out!r}")
-    return out
 
 
 def _fov(value: object, name: str) -> float:

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
+
+import numpy as np
 
 
 def required(obj: Mapping[str, Any], key: str, path: str) -> Any:
@@ -25,3 +28,13 @@ def as_array(value: object, path: str) -> Sequence[Any]:
     if not isinstance(value, list | tuple):
         raise ValueError(f"{path}: must be an array, got {type(value).__name__}")
     return value
+
+
+def finite_number(value: object, name: str) -> float:
+    """``value`` as a float if it is a finite real number (not a bool), else a ValueError."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    out = float(value)
+    if not math.isfinite(out):
+        raise ValueError(f"{name} must be finite, got {out!r}")
+    return out
