@@ -240,6 +240,47 @@ class HoughGrid:
         )
 
 
+def grid_for(
+    points: npt.ArrayLike,
+    *,
+    cell: float = 0.05,
+    theta_step_deg: float = 1.0,
+    theta_max_deg: float = 90.0,
+    width_min: float | None = None,
+    width_max: float | None = None,
+    width_step: float | None = None,
+    height_min: float | None = None,
+    height_max: float | None = None,
+    height_step: float | None = None,
+    band: int = 0,
+) -> HoughGrid:
+    """A grid with the fields given; sizes left as None come from :meth:`HoughGrid.for_points`.
+
+    Raises
+    ------
+    ValueError
+        Bad points (when sizes must come from them) or a grid :class:`HoughGrid` refuses.
+    """
+    limits = {
+        "width_min": width_min,
+        "width_max": width_max,
+        "height_min": height_min,
+        "height_max": height_max,
+    }
+    if any(v is None for v in limits.values()):
+        auto = HoughGrid.for_points(points, cell=cell, theta_step_deg=theta_step_deg, band=band)
+        limits = {k: getattr(auto, k) if v is None else v for k, v in limits.items()}
+    return HoughGrid(
+        cell=cell,
+        theta_step_deg=theta_step_deg,
+        theta_max_deg=theta_max_deg,
+        width_step=width_step,
+        height_step=height_step,
+        band=band,
+        **{k: float(v) for k, v in limits.items() if v is not None},
+    )
+
+
 @dataclass(frozen=True)
 class RectangleFit:
     """The best rectangle: centre (x, y) [m], orientation θ [rad], sides [m] and votes.

@@ -22,7 +22,7 @@ import numpy.typing as npt
 from core.explorer import ExploreOptions, Explorer
 from core.floorplan import PlanError, builtin_names, builtin_plan, load_plan
 from core.geometry import Pose2
-from core.hough import HoughGrid, fit_rectangle
+from core.hough import fit_rectangle, grid_for
 from core.metrics import Truth, score_map
 from core.occupancy import (
     benchmark_truth,
@@ -80,21 +80,18 @@ def read_points_csv(path: Path) -> npt.NDArray[np.float64]:
 def _fit(args: argparse.Namespace) -> int:
     points = read_points_csv(Path(args.points))
     try:
-        auto = HoughGrid.for_points(
-            points, cell=args.cell, theta_step_deg=args.theta_step, band=args.band
-        )
-        limits = {
-            name: getattr(auto, name) if getattr(args, name) is None else getattr(args, name)
-            for name in ("width_min", "width_max", "height_min", "height_max")
-        }
-        grid = HoughGrid(
+        grid = grid_for(
+            points,
             cell=args.cell,
             theta_step_deg=args.theta_step,
             theta_max_deg=args.theta_max,
+            width_min=args.width_min,
+            width_max=args.width_max,
             width_step=args.width_step,
+            height_min=args.height_min,
+            height_max=args.height_max,
             height_step=args.height_step,
             band=args.band,
-            **limits,
         )
         fit = fit_rectangle(points, grid)
     except ValueError as exc:

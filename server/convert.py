@@ -16,7 +16,7 @@ import numpy.typing as npt
 
 from core.events import Event
 from core.floorplan import FloorPlan, PlanError
-from core.hough import HoughGrid, RectangleFit
+from core.hough import HoughGrid, RectangleFit, grid_for
 from server.errors import Unprocessable, problems_error
 from server.schemas import EventOut, FitOut, FloorPlanIn, GridIn, GridOut
 
@@ -67,30 +67,22 @@ def grid_from_schema(body: GridIn, points: npt.NDArray[np.float64]) -> HoughGrid
     ValueError
         A grid core refuses (sizes not multiples of the cell, an empty range, …).
     """
-    fields = {
-        "width_min": body.width_min,
-        "width_max": body.width_max,
-        "height_min": body.height_min,
-        "height_max": body.height_max,
-    }
-    if any(v is None for v in fields.values()):
-        if len(points) == 0:
-            raise ValueError("need at least 4 points to fit a rectangle, got 0")
-        auto = HoughGrid.for_points(
-            points, cell=body.cell, theta_step_deg=body.theta_step_deg, band=body.band
-        )
-        for name, value in fields.items():
-            if value is None:
-                fields[name] = getattr(auto, name)
+    sizes = (body.width_min, body.width_max, body.height_min, body.height_max)
+    if any(v is None for v in sizes) and len(points) == 0:
+        raise ValueError("need at least 4 points to fit a rectangle, got 0")
     try:
-        return HoughGrid(
+        return grid_for(
+            points,
             cell=body.cell,
             theta_step_deg=body.theta_step_deg,
             theta_max_deg=body.theta_max_deg,
+            width_min=body.width_min,
+            width_max=body.width_max,
             width_step=body.width_step,
+            height_min=body.height_min,
+            height_max=body.height_max,
             height_step=body.height_step,
             band=body.band,
-            **{k: float(v) for k, v in fields.items() if v is not None},
         )
     except (OverflowError, ArithmeticError) as exc:
         raise Unprocessable(f"grid: numbers out of range: {exc}") from None
