@@ -10,13 +10,31 @@ request gets 429.
 from __future__ import annotations
 
 import asyncio
+import time
 from concurrent.futures import ThreadPoolExecutor
+from typing import NamedTuple
 
-from core.hough import RectangleFit, fit_rectangle, warm_up
+import numpy as np
+import numpy.typing as npt
+
+from core.hough import HoughGrid, RectangleFit, fit_rectangle, warm_up
 from server.convert import fit_to_schema, grid_from_schema, points_from_schema
 from server.errors import TooLarge, TooMany, Unprocessable
 from server.schemas import FitIn, FitOut
 from server.settings import Settings
+
+
+class Timed(NamedTuple):
+    """A fit and the time its search took on the worker thread [s]."""
+
+    fit: RectangleFit
+    seconds: float
+
+
+def _timed_fit(points: npt.NDArray[np.float64], grid: HoughGrid) -> Timed:
+    start = time.perf_counter()
+    fit = fit_rectangle(points, grid)
+    return Timed(fit, time.perf_counter() - start)
 
 
 class Fitter:
@@ -36,13 +54,13 @@ class Fitter:
     def close(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)
 
-    def _finished(self, job: asyncio.Future[RectangleFit]) -> None:
+    def _finished(self, job: asyncio.Future[Timed]) -> None:
         self._free.release()
         if not job.cancelled():
             job.exception()  # retrieved: a fit nobody waits for any more may still fail
 
-    async def fit(self, body: FitIn) -> FitOut:
-        """The best rectangle for ``body``.
+    async def fit(self, body: FitIn) -> tuple[FitOut, float]:
+        """The best rectangle for ``body``, and the seconds its search took.
 
         Raises
         ------
@@ -70,7 +88,7 @@ class Fitter:
         else:
             await self._free.acquire()
         loop = asyncio.get_running_loop()
-        job = loop.run_in_executor(self._pool, fit_rectangle, points, grid)
+        job = loop.run_in_executor(self._pool, _timed_fit, points, grid)
         job.add_done_callback(self._finished)
         # asyncio.wait leaves the job running past the timeout (it holds its slot till done).
         done, _ = await asyncio.wait({job}, timeout=self.seconds)
@@ -80,7 +98,7 @@ class Fitter:
                 f"these {len(points)} points outline no rectangle clearly enough; use fewer "
                 "points, a coarser cell or theta step, or narrower size ranges"
             )
-        fit = job.result()
+        fit, seconds = job.result()
         if body.canonical:
             fit = fit.canonical()
-        return fit_to_schema(fit, grid)
+        return fit_to_schema(fit, grid), seconds

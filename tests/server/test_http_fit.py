@@ -49,6 +49,17 @@ def test_the_fit_is_core_s(client: TestClient) -> None:
     )
 
 
+def test_server_timing_reports_the_search(client: TestClient) -> None:
+    pts = room_points()
+    start = time.perf_counter()
+    response = client.post("/fit", json={"points": pts.tolist(), "grid": GRID})
+    round_trip_ms = (time.perf_counter() - start) * 1e3
+    name, _, duration = response.headers["server-timing"].partition(";dur=")
+    assert name == "fit"
+    # the search is part of the request: more than nothing, less than the whole round trip
+    assert 0.0 < float(duration) < round_trip_ms
+
+
 def test_canonical_and_automatic_sizes(client: TestClient) -> None:
     pts = room_points(seed=1)
     body: dict[str, Any] = {
