@@ -12,8 +12,11 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# The real building floors beside the project, when they are there, are offered as worlds too.
+MAPS ?= $(wildcard ../shared/data/ipa)
+
 run: $(STAMP)
-	$(BIN)/roomgraph serve
+	$(BIN)/roomgraph serve $(if $(MAPS),--maps $(MAPS))
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

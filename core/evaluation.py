@@ -68,6 +68,7 @@ References
 from __future__ import annotations
 
 import csv
+import dataclasses
 import functools
 import importlib
 import io
@@ -90,17 +91,10 @@ import numpy as np
 
 from core.explorer import ExploreOptions, Explorer
 from core.exports import write_atomic
-from core.floorplan import builtin_names, builtin_plan, load_plan
+from core.floorplan import builtin_names
 from core.geometry import FloatArray, Pose2
 from core.metrics import MapScore, Truth, rectangle_polygon, score_map
-from core.occupancy import (
-    benchmark_truth,
-    load_occupancy,
-    start_pose,
-    truth_from_segmentation,
-    world_from_occupancy,
-)
-from core.world import World
+from core.scenario import Scenario, load_scenario
 
 #: The ``format`` of ``metrics.json``.
 EVAL_FORMAT = "roomgraph.eval/1"
@@ -168,69 +162,18 @@ ProgressFn = Callable[[int, int, "RunResult"], None]
 # One run
 
 
-@dataclass(frozen=True)
-class _Loaded:
-    """A world ready to explore: what the robot runs in and what its map is scored against."""
-
-    name: str
-    world: World
-    start: Pose2
-    truth: Truth | None  # scored
-    truth_all: Truth | None
-    truth_kind: str  # "plan", "benchmark" or "none"
-    floor_area: float
-
-
-def _is_map_file(world: str) -> bool:
-    return Path(world).suffix.lower() in (".yaml", ".yml")
-
-
-def _plain_floor(path: Path, ground_truth: Path | None) -> Path:
-    """The YAML to derive a floor's truth from: the plain floor's, for a furniture variant."""
-    stem = path.stem
-    for suffix in ("_furnitures", "_furniture"):
-        if stem.endswith(suffix):
-            plain = path.with_name(stem[: -len(suffix)] + path.suffix)
-            if plain.is_file():
-                try:
-                    other = load_occupancy(plain)
-                except ValueError:
-                    return path
-                if other.ground_truth is not None and ground_truth is not None:
-                    same = other.ground_truth.resolve() == ground_truth.resolve()
-                    return plain if same else path
-    return path
-
-
 @functools.lru_cache(maxsize=4)
-def _load_cached(world: str, stamp: int, radius: float) -> _Loaded:
+def _load_cached(world: str, stamp: int, radius: float) -> Scenario:
     """Load a world once per process (a worker runs several seeds of it in a row)."""
     del stamp  # part of the cache key only: a changed file is loaded again
-    if world in builtin_names() or not _is_map_file(world):
-        plan = builtin_plan(world) if world in builtin_names() else None
-        if plan is None:
-            path = Path(world)
-            if not path.exists():
-                names = ", ".join(builtin_names())
-                raise ValueError(f"{world}: no such file, and not a built-in plan ({names})")
-            plan = load_plan(path)
-        truth = Truth.from_plan(plan)
-        area = float(sum(r.area for r in plan.rooms))
+    scenario = load_scenario(world, radius)
+    if scenario.plan is not None:  # a plan is reported by the name it was asked by
         name = world if world in builtin_names() else Path(world).stem
-        return _Loaded(name, World.from_plan(plan), plan.start, truth, truth, "plan", area)
-    path = Path(world)
-    occ = load_occupancy(path)
-    floor = world_from_occupancy(occ)
-    start = start_pose(occ, radius)
-    area = float(floor.free_grid.sum()) * occ.resolution**2
-    if occ.ground_truth is None:
-        return _Loaded(occ.name, floor, start, None, None, "none", area)
-    source = _plain_floor(path, occ.ground_truth)
-    truth_all = truth_from_segmentation(occ if source == path else load_occupancy(source))
-    return _Loaded(occ.name, floor, start, benchmark_truth(truth_all), truth_all, "benchmark", area)
+        scenario = dataclasses.replace(scenario, name=name)
+    return scenario
 
 
-def _load(world: str, radius: float) -> _Loaded:
+def _load(world: str, radius: float) -> Scenario:
     stamp = 0
     if world not in builtin_names():
         try:
@@ -253,7 +196,7 @@ def _num(value: float | None, digits: int = 9) -> float | None:
     return round(float(value), digits)
 
 
-def _scene(loaded: _Loaded) -> dict[str, Any]:
+def _scene(loaded: Scenario) -> dict[str, Any]:
     """What the map figure draws of the world: walls, true rooms (scored, ignored), doors."""
 
     def rings(polys: Sequence[FloatArray]) -> list[list[list[float]]]:

@@ -37,9 +37,10 @@ from fastapi.routing import APIRoute
 
 from server import __version__, errors
 from server.fitting import Fitter
+from server.maps import MapLibrary
 from server.middleware import BodyLimit
 from server.plans import PlanService
-from server.routers import fit, health, plans, sessions
+from server.routers import fit, health, maps, plans, sessions
 from server.schemas import ErrorOut
 from server.sessions import ExplorerFactory, SessionManager, core_explorer
 from server.settings import Settings
@@ -87,6 +88,7 @@ def create_app(
         manager: SessionManager | None = None
         try:
             app.state.plans = await asyncio.to_thread(PlanService, store, settings)
+            app.state.maps = await asyncio.to_thread(MapLibrary, settings.maps)
             fitter = Fitter(settings)
             await fitter.warm_up()
             manager = SessionManager(settings, factory)
@@ -108,8 +110,9 @@ def create_app(
         title="roomgraph",
         version=__version__,
         summary="Hybrid metric-topological SLAM with sonar: rooms, doors, maps.",
-        description="Floor plans (SPEC §2), exploration sessions with their maps (SPEC §5) and "
-        "event streams, and the exact Hough rectangle fit (SPEC §4). SI units: m, rad, s.",
+        description="Floor plans (SPEC §2), occupancy-map worlds (SPEC §3), exploration "
+        "sessions with their maps (SPEC §5) and event streams, and the exact Hough rectangle "
+        "fit (SPEC §4). SI units: m, rad, s.",
         lifespan=lifespan,
         responses=COMMON_RESPONSES,
         generate_unique_id_function=_operation_id,
@@ -119,6 +122,6 @@ def create_app(
     # Not FastAPI's own max_body_size: it answers a too-long Content-Length in text/plain,
     # without saying what the limit is; this one answers JSON naming the limit.
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
-    for router in (health.router, fit.router, plans.router, sessions.router):
+    for router in (health.router, fit.router, plans.router, maps.router, sessions.router):
         app.include_router(router)
     return app

@@ -13,25 +13,15 @@ import json
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
 from core.explorer import ExploreOptions, Explorer
-from core.floorplan import PlanError, builtin_names, builtin_plan, load_plan
-from core.geometry import Pose2
 from core.hough import fit_rectangle, grid_for
-from core.metrics import Truth, score_map
-from core.occupancy import (
-    benchmark_truth,
-    load_occupancy,
-    start_pose,
-    truth_from_segmentation,
-    world_from_occupancy,
-)
-from core.world import World
+from core.metrics import score_map
+from core.scenario import ROBOT_RADIUS, Scenario, load_scenario
 from server.eval_cli import add_eval_parser
 
 EXIT_BAD_INPUT = 2
@@ -103,17 +93,7 @@ def _fit(args: argparse.Namespace) -> int:
     return 0
 
 
-@dataclass(frozen=True)
-class LoadedWorld:
-    """What ``explore`` runs in: the world, where the robot starts, and the truth to score."""
-
-    name: str
-    world: World
-    start: Pose2
-    truth: Truth | None
-
-
-def load_world(world: str, robot_radius: float = 0.25) -> LoadedWorld:
+def load_world(world: str, robot_radius: float = ROBOT_RADIUS) -> Scenario:
     """The world named by ``world``: a built-in plan, a floor-plan JSON or a map YAML.
 
     Raises
@@ -121,31 +101,10 @@ def load_world(world: str, robot_radius: float = 0.25) -> LoadedWorld:
     UsageError
         No such plan or file, or a plan or map that breaks the rules (every problem listed).
     """
-    if world in builtin_names():
-        plan = builtin_plan(world)
-        return LoadedWorld(plan.name, World.from_plan(plan), plan.start, Truth.from_plan(plan))
-    path = Path(world)
-    if not path.exists():
-        names = ", ".join(builtin_names())
-        raise UsageError(f"{world}: no such file, and not a built-in plan ({names})")
-    if path.suffix.lower() in (".yaml", ".yml"):
-        try:
-            occ = load_occupancy(path)
-            space = world_from_occupancy(occ)
-            start = start_pose(occ, robot_radius)
-            truth = (
-                benchmark_truth(truth_from_segmentation(occ))
-                if occ.ground_truth is not None
-                else None
-            )
-        except ValueError as exc:
-            raise UsageError(str(exc)) from None
-        return LoadedWorld(occ.name, space, start, truth)
     try:
-        plan = load_plan(path)
-    except PlanError as exc:
+        return load_scenario(world, robot_radius)
+    except ValueError as exc:  # PlanError among them: its message lists every problem
         raise UsageError(str(exc)) from None
-    return LoadedWorld(plan.name, World.from_plan(plan), plan.start, Truth.from_plan(plan))
 
 
 def _explore(args: argparse.Namespace) -> int:
@@ -196,15 +155,18 @@ def _explore(args: argparse.Namespace) -> int:
 
 def _serve(args: argparse.Namespace) -> int:
     from server.serve import serve
+    from server.settings import Settings
     from web.viewer import viewer_hook
 
-    return serve(
-        host=args.host,
-        port=args.port,
-        viewer_port=args.viewer_port,
-        db=args.db,
-        hooks=[viewer_hook],
-    )
+    try:  # options left out come from ROOMGRAPH_* variables, then from the defaults
+        settings = Settings.from_env(
+            host=args.host, port=args.port, viewer_port=args.viewer_port, db=args.db, maps=args.maps
+        )
+    except ValueError as exc:
+        raise UsageError(f"serve: {exc}") from None
+    if settings.maps is not None and not settings.maps.is_dir():
+        raise UsageError(f"serve: --maps {settings.maps}: no such folder")
+    return serve(settings, hooks=[viewer_hook])
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -244,6 +206,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--viewer-port", type=int, help="3-D viewer port (8080; ROOMGRAPH_VIEWER_PORT)"
     )
     serve.add_argument("--db", type=Path, default=None, help="plan database (SQLite) path")
+    serve.add_argument(
+        "--maps",
+        type=Path,
+        default=None,
+        help="folder of occupancy-map worlds (map_server YAML) to offer beside the plans "
+        "(ROOMGRAPH_MAPS)",
+    )
     serve.set_defaults(run=_serve)
 
     add_eval_parser(sub, UsageError)

@@ -10,6 +10,7 @@ from typing import Annotated
 from fastapi import Depends, Path, Request
 
 from server.fitting import Fitter
+from server.maps import MapLibrary
 from server.plans import PlanService
 from server.sessions import Session, SessionManager
 from server.settings import Settings
@@ -25,6 +26,11 @@ async def get_plans(request: Request) -> PlanService:
     return plans
 
 
+async def get_maps(request: Request) -> MapLibrary:
+    maps: MapLibrary = request.app.state.maps
+    return maps
+
+
 async def get_sessions(request: Request) -> SessionManager:
     sessions: SessionManager = request.app.state.sessions
     return sessions
@@ -37,6 +43,7 @@ async def get_fitter(request: Request) -> Fitter:
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 PlansDep = Annotated[PlanService, Depends(get_plans)]
+MapsDep = Annotated[MapLibrary, Depends(get_maps)]
 SessionsDep = Annotated[SessionManager, Depends(get_sessions)]
 FitterDep = Annotated[Fitter, Depends(get_fitter)]
 

@@ -217,6 +217,39 @@ class PlanOut(PlanSummary):
 
 
 # --------------------------------------------------------------------------------------------
+# Occupancy-map worlds (SPEC §3)
+
+
+class Pose(Out):
+    x: float
+    y: float
+    theta: float
+
+
+class WorldMapSummary(Out):
+    id: str = Field(description="map-<file stem>")
+    name: str
+    file: str = Field(description="the YAML file, in the service's maps folder")
+
+
+class WorldMapOut(WorldMapSummary):
+    """An occupancy-map world as the simulator sees it (world frame, metres)."""
+
+    resolution: float = Field(description="[m/pixel]")
+    width: float = Field(description="extent of the image [m]")
+    height: float = Field(description="extent of the image [m]")
+    origin: Pose = Field(description="pose of the lower-left pixel's corner")
+    start: Pose = Field(description="where a session's robot starts")
+    truth: Literal["benchmark", "none"] = Field(
+        description="benchmark: rooms and doors from the ground-truth segmentation"
+    )
+    rooms: int = Field(description="true rooms scored (at least 4 m², filled ≥ 0.9)")
+    doors: int = Field(description="true doors")
+    free_area: float = Field(description="[m²]")
+    walls: list[list[list[float]]] = Field(description="wall segments [[x0, y0], [x1, y1]]")
+
+
+# --------------------------------------------------------------------------------------------
 # Sessions
 
 
@@ -224,7 +257,7 @@ class SessionIn(Wire):
     """A new exploration. Options left out (``null``) take the explorer's defaults."""
 
     plan: Annotated[str, Field(min_length=1, max_length=100)] | FloorPlanIn = Field(
-        description="a plan id from /plans, or a whole floor plan inline"
+        description="a plan id from /plans, a map id from /maps, or a whole floor plan inline"
     )
     seed: int = Field(default=0, ge=0, le=2**63 - 1)
     anchors: bool = Field(default=True, description="anchor each new space at its entry passage")
@@ -320,12 +353,6 @@ class MapPassage(Out):
     width: float
     x: float
     y: float
-
-
-class Pose(Out):
-    x: float
-    y: float
-    theta: float
 
 
 class MapOut(Out):

@@ -12,7 +12,6 @@ import contextlib
 import logging
 import socket
 from collections.abc import Sequence
-from pathlib import Path
 from types import FrameType
 from typing import Any
 
@@ -65,19 +64,11 @@ def config(app: FastAPI, settings: Settings, **options: Any) -> uvicorn.Config:
     return uvicorn.Config(app, **values)
 
 
-def serve(
-    host: str | None,
-    port: int | None,
-    viewer_port: int | None,
-    db: Path | None,
-    hooks: Sequence[LifespanHook] = (),
-) -> int:
+def serve(settings: Settings, hooks: Sequence[LifespanHook] = ()) -> int:
     """Run the service until interrupted; returns the exit status.
 
     ``hooks`` are handed to :func:`server.app.create_app` (the viewer attaches that way).
-    Arguments left as None come from ``ROOMGRAPH_*`` variables, then from the defaults.
     """
-    settings = Settings.from_env(host=host, port=port, viewer_port=viewer_port, db=db)
     app = create_app(settings, hooks=hooks)
     server = Server(config(app, settings))
     with contextlib.suppress(KeyboardInterrupt):  # uvicorn re-raises Ctrl-C after shutting down

@@ -54,7 +54,7 @@ from typing import Any, Literal, Protocol
 from fastapi.encoders import jsonable_encoder
 
 from core.events import Event
-from core.floorplan import FloorPlan
+from core.scenario import Scenario
 from server.errors import Conflict, NotFound, TooMany, Unprocessable
 from server.settings import Settings
 
@@ -79,13 +79,13 @@ class ExplorerLike(Protocol):
     def map_dict(self) -> dict[str, Any]: ...
 
 
-#: Builds an explorer for a plan and the options a client asked for (``None``: the default);
+#: Builds an explorer for a world and the options a client asked for (``None``: the default);
 #: returns it with the options in full. Raises ``ValueError`` for options it refuses.
-ExplorerFactory = Callable[[FloorPlan, Mapping[str, Any]], tuple[ExplorerLike, dict[str, Any]]]
+ExplorerFactory = Callable[[Scenario, Mapping[str, Any]], tuple[ExplorerLike, dict[str, Any]]]
 
 
 def core_explorer(
-    plan: FloorPlan, requested: Mapping[str, Any]
+    scenario: Scenario, requested: Mapping[str, Any]
 ) -> tuple[ExplorerLike, dict[str, Any]]:
     """The real explorer, :class:`core.explorer.Explorer` with :class:`ExploreOptions`."""
     import dataclasses
@@ -97,7 +97,7 @@ def core_explorer(
     if unknown:
         raise Unprocessable(f"options not supported by the explorer: {', '.join(unknown)}")
     options = ExploreOptions(**{k: v for k, v in requested.items() if v is not None})
-    explorer: ExplorerLike = Explorer.from_plan(plan, options)
+    explorer: ExplorerLike = Explorer(scenario.world, scenario.start, options, name=scenario.name)
     return explorer, options.to_dict()
 
 
@@ -195,7 +195,7 @@ class Session:
     id: str
     plan_id: str
     plan_name: str
-    plan: FloorPlan
+    scenario: Scenario
     requested: dict[str, Any]
     options: dict[str, Any]
     explorer: ExplorerLike
@@ -395,7 +395,9 @@ class SessionManager:
         session.touch()
         return session
 
-    async def create(self, plan_id: str, plan: FloorPlan, requested: Mapping[str, Any]) -> Session:
+    async def create(
+        self, plan_id: str, scenario: Scenario, requested: Mapping[str, Any]
+    ) -> Session:
         limit = self.settings.max_sessions
         if len(self.sessions) >= limit:
             await self.reap()
@@ -404,12 +406,12 @@ class SessionManager:
                 f"{limit} sessions are live, the limit (ROOMGRAPH_MAX_SESSIONS); delete one "
                 "or wait for idle ones to expire"
             )
-        explorer, options = await _in_thread(self.factory, plan, requested)
+        explorer, options = await _in_thread(self.factory, scenario, requested)
         session = Session(
             id=f"s-{secrets.token_hex(6)}",
             plan_id=plan_id,
-            plan_name=plan.name,
-            plan=plan,
+            plan_name=scenario.name,
+            scenario=scenario,
             requested=dict(requested),
             options=options,
             explorer=explorer,
@@ -566,7 +568,7 @@ class SessionManager:
             raise NotFound(f"session {session.id!r} was deleted")
         await self._stop_runner(session)
         async with session.lock:
-            explorer, options = await _in_thread(self.factory, session.plan, session.requested)
+            explorer, options = await _in_thread(self.factory, session.scenario, session.requested)
             session.explorer, session.options = explorer, options
             session.generation += 1
             session.next_seq = 0

@@ -32,6 +32,9 @@ class Settings:
         Port of the 3-D viewer, started beside the service.
     db : Path
         SQLite file of the stored floor plans; its parent folders are created.
+    maps : Path or None
+        A folder of occupancy-map worlds (``map_server`` YAML files, SPEC §3) to list and
+        explore beside the plans (``GET /maps``); none by default.
     max_body_bytes : int
         Largest request body [bytes]; larger ones get 413 before anything is parsed.
     max_fit_points : int
@@ -69,6 +72,7 @@ class Settings:
     port: int = 8000
     viewer_port: int = 8080
     db: Path = field(default_factory=_default_db)
+    maps: Path | None = None
     max_body_bytes: int = 4 * 2**20
     max_fit_points: int = 20_000
     fit_seconds: float = 10.0
@@ -88,7 +92,7 @@ class Settings:
             raise ValueError(f"ports must be in 0..65535, got {self.port}, {self.viewer_port}")
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if f.name in ("host", "db", "port", "viewer_port"):
+            if f.name in ("host", "db", "maps", "port", "viewer_port"):
                 continue
             if not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
                 raise ValueError(f"{f.name} must be a positive number, got {value!r}")
@@ -123,4 +127,5 @@ _PARSERS: dict[str, Callable[[str], object]] = {
     "int": int,
     "float": float,
     "Path": Path,
+    "Path | None": lambda raw: Path(raw) if raw else None,
 }

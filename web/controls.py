@@ -152,11 +152,14 @@ class Controls:
             self.session.value = value  # type: ignore[misc]  # viser types it read-only
 
     def show_plans(self, plans: Iterable[PlanChoice], selected: str | None = None) -> None:
+        """Every world in the explore dropdown; only floor plans in the editor's."""
+        plans = list(plans)
         self.plan_ids = {p.label: p.id for p in plans}
         labels = tuple(self.plan_ids) or ("(no plans)",)
-        for dropdown in (self.plan, self.edit_plan):
-            if tuple(dropdown.options) != labels:
-                dropdown.options = labels
+        editable = tuple(p.label for p in plans if p.kind == "plan") or ("(no plans)",)
+        for dropdown, options in ((self.plan, labels), (self.edit_plan, editable)):
+            if tuple(dropdown.options) != options:
+                dropdown.options = options
         for label, pid in self.plan_ids.items():
             if pid == selected:
                 self.plan.value = label  # type: ignore[misc]  # viser types it read-only

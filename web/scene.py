@@ -26,6 +26,7 @@ in one ``server.atomic()`` block, so a browser applies a frame at once.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Iterable
 from typing import Any
@@ -34,9 +35,8 @@ import numpy as np
 import numpy.typing as npt
 import viser
 
-from core.floorplan import FloorPlan
 from core.geometry import Pose2
-from core.world import World
+from core.scenario import Scenario
 from web.state import Chunked, ViewState
 
 Rgb = tuple[int, int, int]
@@ -141,14 +141,10 @@ def wall_mesh(segments: npt.ArrayLike, height: float) -> tuple[npt.NDArray[Any],
     return verts.reshape(-1, 3), faces.astype(np.uint32)
 
 
-def plan_key(plan: FloorPlan) -> tuple[Any, ...]:
-    """What identifies a plan's drawing (walls are redrawn only when it changes)."""
-    return (
-        plan.name,
-        tuple((r.x, r.y, r.width, r.height, r.theta) for r in plan.rooms),
-        tuple((d.x, d.y, d.width) for d in plan.doors),
-        tuple((o.x, o.y, o.width, o.height, o.theta) for o in plan.obstacles),
-    )
+def walls_key(world: Scenario) -> tuple[Any, ...]:
+    """What identifies a world's drawing (walls are redrawn only when they change)."""
+    segments = np.ascontiguousarray(world.world.segments)
+    return (world.name, segments.shape, hashlib.blake2b(segments.tobytes()).hexdigest())
 
 
 class SceneDrawer:
@@ -157,7 +153,7 @@ class SceneDrawer:
     def __init__(self, scene: viser.SceneApi) -> None:
         self.scene = scene
         self.roots: dict[str, viser.SceneNodeHandle] = {}
-        self._plan_key: tuple[Any, ...] | None = None
+        self._walls_key: tuple[Any, ...] | None = None
         self._chunks_sent: dict[str, int] = {}  # node name -> chunk version drawn
         # What each room, passage and graph node was last drawn from: unchanged ones are
         # not sent again.
@@ -220,8 +216,8 @@ class SceneDrawer:
     def draw(self, state: ViewState) -> None:
         """Draw what changed in ``state`` since the last call; clears its dirty marks."""
         dirty = state.dirty
-        if "walls" in dirty and state.plan is not None:
-            self.draw_walls(state.plan)
+        if "walls" in dirty and state.scenario is not None:
+            self.draw_walls(state.scenario)
         if dirty & {"ghost", "robot"}:
             self._draw_robots(state)
         if "sonar" in dirty:
@@ -260,13 +256,13 @@ class SceneDrawer:
         self._beams.points = np.zeros((0, 2, 3), np.float32)
         self._hits.points = np.zeros((0, 3), np.float32)
 
-    def draw_walls(self, plan: FloorPlan) -> bool:
-        """Draw the plan's true walls, unless that plan is already drawn; whether it drew."""
-        key = plan_key(plan)
-        if key == self._plan_key:
+    def draw_walls(self, world: Scenario) -> bool:
+        """Draw the world's true walls, unless they are already drawn; whether it drew."""
+        key = walls_key(world)
+        if key == self._walls_key:
             return False
-        self._plan_key = key
-        segments = World.from_plan(plan).segments
+        self._walls_key = key
+        segments = world.world.segments
         seg3 = np.concatenate(
             [lift(segments[:, 0], 0.0)[:, None], lift(segments[:, 1], 0.0)[:, None]], axis=1
         )

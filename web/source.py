@@ -19,7 +19,9 @@ from typing import Any, Literal, Protocol, cast
 import pydantic
 
 from core.floorplan import FloorPlan
+from core.scenario import Scenario
 from server.errors import ApiError
+from server.maps import MapLibrary
 from server.plans import PlanService
 from server.schemas import ErrorItem, FloorPlanIn
 from server.sessions import Session, SessionManager, StreamItem, stream_id
@@ -42,11 +44,13 @@ class Message:
 
 @dataclass(frozen=True)
 class PlanChoice:
-    """A plan the user can pick: its id, name and whether it is built in (read-only)."""
+    """A world the user can pick: its id, name, whether it is built in (read-only) and
+    whether it is a floor plan (editable) or an occupancy map (not)."""
 
     id: str
     name: str
     builtin: bool
+    kind: Literal["plan", "map"] = "plan"
 
     @property
     def label(self) -> str:
@@ -65,15 +69,21 @@ class Rejected(Exception):
 class EventSource(Protocol):
     """What the viewer needs of the service."""
 
-    def plans(self) -> list[PlanChoice]: ...
+    def plans(self) -> list[PlanChoice]:
+        """Every world to explore: the plans, then the occupancy maps."""
+        ...
 
-    def plan(self, plan_id: str) -> FloorPlan: ...
+    def plan(self, plan_id: str) -> FloorPlan:
+        """A floor plan (to edit). Raises :class:`Rejected`."""
+        ...
 
     def session_ids(self) -> list[str]:
         """Live sessions, oldest first."""
         ...
 
-    def session_plan(self, session_id: str) -> FloorPlan: ...
+    def session_world(self, session_id: str) -> Scenario:
+        """The world a session explores."""
+        ...
 
     async def save_plan(self, data: Mapping[str, Any], plan_id: str | None = None) -> str:
         """Store a plan (new, or replacing ``plan_id``); its id. Raises :class:`Rejected`."""
@@ -82,7 +92,7 @@ class EventSource(Protocol):
     async def create_session(
         self, plan: str | Mapping[str, Any], options: Mapping[str, Any]
     ) -> str:
-        """A new paused session of a plan id or an inline plan; its id."""
+        """A new paused session of a plan or map id, or of an inline plan; its id."""
         ...
 
     async def step(self, session_id: str, events: int | None, until: str | None) -> int:
@@ -132,14 +142,19 @@ def _rejected(exc: ApiError) -> Rejected:
 class ServiceSource:
     """:class:`EventSource` over the service's session manager and plan service."""
 
-    def __init__(self, sessions: SessionManager, plans: PlanService) -> None:
+    def __init__(
+        self, sessions: SessionManager, plans: PlanService, maps: MapLibrary | None = None
+    ) -> None:
         self.sessions = sessions
         self.plan_service = plans
+        self.maps = maps or MapLibrary(None)
 
     # ---- plans --------------------------------------------------------------------------------
 
     def plans(self) -> list[PlanChoice]:
-        return [PlanChoice(s.id, s.name, s.builtin) for s in self.plan_service.summaries()]
+        out = [PlanChoice(s.id, s.name, s.builtin) for s in self.plan_service.summaries()]
+        out += [PlanChoice(m.id, m.name, True, "map") for m in self.maps.summaries()]
+        return out
 
     def plan(self, plan_id: str) -> FloorPlan:
         try:
@@ -173,8 +188,8 @@ class ServiceSource:
     def session_ids(self) -> list[str]:
         return list(self.sessions.sessions)
 
-    def session_plan(self, session_id: str) -> FloorPlan:
-        return self._session(session_id).plan
+    def session_world(self, session_id: str) -> Scenario:
+        return self._session(session_id).scenario
 
     def _session(self, session_id: str) -> Session:
         try:
@@ -186,12 +201,16 @@ class ServiceSource:
         self, plan: str | Mapping[str, Any], options: Mapping[str, Any]
     ) -> str:
         try:
-            if isinstance(plan, str):
-                plan_id, resolved = plan, self.plan_service.resolve(plan)
+            if isinstance(plan, str) and self.maps.knows(plan):
+                plan_id, world = plan, await asyncio.to_thread(self.maps.resolve, plan)
             else:
-                plan_id = "inline"
-                resolved = self.plan_service.validate(self._body(plan), ["plan"])
-            session = await self.sessions.create(plan_id, resolved, dict(options))
+                if isinstance(plan, str):
+                    plan_id, resolved = plan, self.plan_service.resolve(plan)
+                else:
+                    plan_id = "inline"
+                    resolved = self.plan_service.validate(self._body(plan), ["plan"])
+                world = await asyncio.to_thread(Scenario.from_plan, resolved)
+            session = await self.sessions.create(plan_id, world, dict(options))
         except ApiError as exc:
             raise _rejected(exc) from None
         except ValueError as exc:  # options the explorer refuses

@@ -28,9 +28,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from core.floorplan import FloorPlan
 from core.geometry import Pose2
 from core.metrics import Truth, score_map
+from core.scenario import Scenario
 from web.source import Message
 
 FloatArray = npt.NDArray[np.float64]
@@ -154,7 +154,7 @@ class Panel:
 class ViewState:
     """The viewer's picture of one session, folded from its stream."""
 
-    plan: FloorPlan | None = None
+    scenario: Scenario | None = None
     odom_to_world: Pose2 = field(default_factory=Pose2.identity)
     map_to_world: Pose2 = field(default_factory=Pose2.identity)
     frame_fixed: bool = False
@@ -177,35 +177,36 @@ class ViewState:
     _score_due: bool = False
 
     def __post_init__(self) -> None:
-        self.clear(self.plan)
+        self.clear(self.scenario)
 
     # ---- whole-state changes ------------------------------------------------------------------
 
-    def clear(self, plan: FloorPlan | None, session: str | None = None) -> None:
-        """Forget everything; start over for ``plan`` (the robot at its start pose)."""
-        changed_plan = plan is not self.plan
-        self.plan = plan
-        start = plan.start if plan is not None else Pose2.identity()
+    def clear(self, world: Scenario | None, session: str | None = None) -> None:
+        """Forget everything; start over in ``world`` (the robot at its start pose)."""
+        changed_world = world is not self.scenario
+        self.scenario = world
+        start = world.start if world is not None else Pose2.identity()
         self.odom_to_world = start
         self.map_to_world = start
         self.frame_fixed = False
-        self.true_pose = start if plan is not None else None
-        self.odom_pose = Pose2.identity() if plan is not None else None
-        self.corrected_pose = Pose2.identity() if plan is not None else None
+        self.true_pose = start if world is not None else None
+        self.odom_pose = Pose2.identity() if world is not None else None
+        self.corrected_pose = Pose2.identity() if world is not None else None
         self.beams = None
         self.echoes = {}
         self.rooms = {}
         self.final_rooms = set()
         self.passages = {}
         self.trails = {"true": Trail(), "odom": Trail(), "corrected": Trail()}
+        truth = world.truth if world is not None else None
         self.panel = Panel(
             session=session,
-            plan=plan.name if plan is not None else "",
-            rooms_true=len(plan.rooms) if plan is not None else 0,
+            plan=world.name if world is not None else "",
+            rooms_true=truth.n_rooms if truth is not None else 0,
         )
         self.events = 0
-        if changed_plan or (self._truth is None and plan is not None):
-            self._truth = Truth.from_plan(plan) if plan is not None else None
+        if changed_world or (self._truth is None and truth is not None):
+            self._truth = truth
         self._score_due = False
         self.dirty = set(LAYERS)
 
@@ -216,7 +217,7 @@ class ViewState:
         stream skipped some events), otherwise they are dropped (the session was reset).
         """
         echoes = self.echoes if keep_echoes else {}
-        self.clear(self.plan, self.panel.session)
+        self.clear(self.scenario, self.panel.session)
         self.echoes = echoes
         self.generation = int(state.get("generation", 0))
         snap = state.get("snapshot") or {}

@@ -38,8 +38,8 @@ import numpy as np
 import viser
 from fastapi import FastAPI
 
-from core.floorplan import FloorPlan
 from core.geometry import Pose2
+from core.scenario import Scenario
 from server import export
 from server.settings import Settings
 from web import controls
@@ -122,7 +122,7 @@ class Viewer:
         self._consumer: asyncio.Task[None] | None = None
         self._known_sessions: set[str] = set()
         self._editor_dirty = True
-        self._plan_drawn: FloorPlan | None = None
+        self._world_drawn: Scenario | None = None
         self._frame_hold = False
 
     # ---- lifecycle ----------------------------------------------------------------------------
@@ -258,25 +258,25 @@ class Viewer:
         """Show ``session_id`` from its first event on (replacing what was shown)."""
         if self._consumer is not None:
             await _cancel(self._consumer)
-        plan = self.source.session_plan(session_id)
+        world = self.source.session_world(session_id)
         initial = await self.source.state(session_id)
         self.session_id = session_id
-        self.state.clear(plan, session=session_id)
+        self.state.clear(world, session=session_id)
         self.state.generation = int(initial.get("generation", 0))
         self.session_status = str(initial.get("status", ""))
         if self._controls is not None and initial.get("plan") != "inline":
             self._controls.show_plans(self.source.plans(), str(initial.get("plan")))
         if self._drawer is not None:
             self._drawer.clear()
-        if plan is not self._plan_drawn:
-            self._plan_drawn = plan
-            self._aim_cameras(plan.bounds())
+        if world is not self._world_drawn:
+            self._world_drawn = world
+            self._aim_cameras(world.bounds())
         if self._controls is not None:
             self._controls.show_sessions(self.source.session_ids(), session_id)
         self._consumer = asyncio.create_task(
             self._consume(session_id), name=f"roomgraph-viewer-{session_id}"
         )
-        return f"watching {session_id} ({plan.name})"
+        return f"watching {session_id} ({world.name})"
 
     async def _consume(self, session_id: str) -> None:
         # A stream that always has the next message ready never suspends: let the frames
@@ -483,8 +483,8 @@ class Viewer:
             corners = np.concatenate([r.corners() for r in rooms])
             lo, hi = corners.min(axis=0), corners.max(axis=0)
             self._aim_cameras((float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])))
-        elif self._plan_drawn is not None:
-            self._aim_cameras(self._plan_drawn.bounds())
+        elif self._world_drawn is not None:
+            self._aim_cameras(self._world_drawn.bounds())
         else:
             self._aim_cameras(EMPTY_FLOOR)
         if on:
@@ -613,7 +613,7 @@ def make_viewer_hook(
 
     @contextlib.asynccontextmanager
     async def hook(app: FastAPI) -> AsyncIterator[None]:
-        source = ServiceSource(app.state.sessions, app.state.plans)
+        source = ServiceSource(app.state.sessions, app.state.plans, app.state.maps)
         viewer = Viewer(source, app.state.settings, **options)
         await viewer.start()
         app.state.viewer = viewer

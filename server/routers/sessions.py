@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 from collections.abc import AsyncIterable
 from typing import Annotated, Any, Literal
 
@@ -10,9 +11,10 @@ from fastapi.responses import JSONResponse
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
 from core.exports import map_to_geojson
+from core.scenario import Scenario
 from server import export
 from server.convert import event_to_schema
-from server.deps import PlansDep, SessionDep, SessionsDep
+from server.deps import MapsDep, PlansDep, SessionDep, SessionsDep
 from server.routing import FastJSONRoute
 from server.schemas import (
     ErrorOut,
@@ -65,20 +67,27 @@ async def list_sessions(sessions: SessionsDep) -> list[SessionOut]:
     "",
     status_code=status.HTTP_201_CREATED,
     summary="Start a session",
-    responses={**FULL, 404: {"model": ErrorOut, "description": "No such plan"}},
+    responses={**FULL, 404: {"model": ErrorOut, "description": "No such plan or map"}},
 )
-async def create_session(body: SessionIn, plans: PlansDep, sessions: SessionsDep) -> SessionState:
-    """A new exploration of a plan (by id, or inline), paused before its first event.
+async def create_session(
+    body: SessionIn, plans: PlansDep, maps: MapsDep, sessions: SessionsDep
+) -> SessionState:
+    """A new exploration of a plan (by id, or inline) or of an occupancy-map world (by id),
+    paused before its first event.
 
-    Answered with its ``id`` and state. The same plan, options and seed always give the same
+    Answered with its ``id`` and state. The same world, options and seed always give the same
     events and map.
     """
-    if isinstance(body.plan, str):
-        plan_id, plan = body.plan, plans.resolve(body.plan)
+    if isinstance(body.plan, str) and maps.knows(body.plan):
+        plan_id, scenario = body.plan, await asyncio.to_thread(maps.resolve, body.plan)
     else:
-        plan_id, plan = "inline", plans.validate(body.plan, ["body", "plan"])
+        if isinstance(body.plan, str):
+            plan_id, plan = body.plan, plans.resolve(body.plan)
+        else:
+            plan_id, plan = "inline", plans.validate(body.plan, ["body", "plan"])
+        scenario = await asyncio.to_thread(Scenario.from_plan, plan)  # walls: off the loop
     requested = body.model_dump(exclude={"plan"})
-    session = await sessions.create(plan_id, plan, requested)
+    session = await sessions.create(plan_id, scenario, requested)
     return SessionState(**await sessions.state(session))
 
 

@@ -16,7 +16,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from core.events import Event, EventKind
-from core.floorplan import FloorPlan
+from core.scenario import Scenario
 from server.app import create_app
 from server.sessions import ExplorerFactory, ExplorerLike
 from server.settings import Settings
@@ -45,10 +45,10 @@ class FakeExplorer:
     the run has exactly ``max_events`` events, ``done`` last.
     """
 
-    def __init__(self, plan: FloorPlan, options: Mapping[str, Any]) -> None:
+    def __init__(self, scenario: Scenario, options: Mapping[str, Any]) -> None:
         self.options = dict(options)
         self.rng = random.Random(self.options["seed"])
-        script = self._script(len(plan.rooms))
+        script = self._script(scenario.truth.n_rooms if scenario.truth is not None else 1)
         budget = self.options["max_events"]
         if budget < len(script):
             script = script[:budget]
@@ -139,10 +139,10 @@ class FakeExplorer:
 
 
 def fake_factory(
-    plan: FloorPlan, requested: Mapping[str, Any]
+    scenario: Scenario, requested: Mapping[str, Any]
 ) -> tuple[ExplorerLike, dict[str, Any]]:
     options = {**FAKE_DEFAULTS, **{k: v for k, v in requested.items() if v is not None}}
-    return FakeExplorer(plan, options), options
+    return FakeExplorer(scenario, options), options
 
 
 def make_settings(tmp_path: Path, **overrides: Any) -> Settings:

@@ -14,6 +14,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from core.floorplan import builtin_plans
+from core.scenario import Scenario
 from server.sessions import (
     ExplorerFactory,
     SessionManager,
@@ -178,7 +179,7 @@ def test_a_slow_subscriber_is_resynchronised_not_waited_for(
 ) -> None:
     async def scenario() -> None:
         manager = SessionManager(settings_for(subscriber_queue=4), fake)
-        plan = builtin_plans()["paper_floor"]
+        plan = Scenario.from_plan(builtin_plans()["paper_floor"])
         session = await manager.create("paper_floor", plan, {"max_events": 3000})
         await manager.step(session, 1, None)
         stream = manager.stream(session, None)
@@ -217,7 +218,9 @@ def test_streams_leave_no_tasks_or_subscribers(
     async def scenario() -> None:
         manager = SessionManager(settings_for(), fake)
         manager.start()
-        session = await manager.create("empty_room", builtin_plans()["empty_room"], {})
+        session = await manager.create(
+            "empty_room", Scenario.from_plan(builtin_plans()["empty_room"]), {}
+        )
         before = len(asyncio.all_tasks())
         streams = [manager.stream(session, None) for _ in range(20)]
         waiting = [asyncio.ensure_future(anext(s)) for s in streams]
@@ -258,7 +261,9 @@ def test_pausing_mid_chunk_loses_no_event(
     async def scenario() -> None:
         manager = SessionManager(settings_for(history_length=100_000), slow)
         session = await manager.create(
-            "paper_floor", builtin_plans()["paper_floor"], {"max_events": 100_000}
+            "paper_floor",
+            Scenario.from_plan(builtin_plans()["paper_floor"]),
+            {"max_events": 100_000},
         )
         for _ in range(5):
             await manager.run(session, None)

@@ -195,7 +195,7 @@ def test_a_room_drawn_with_two_clicks_is_explored(
         assert round(room.width, 1) == room.width  # corners snapped to the 0.1 m grid
         wait_for_nodes(page, [f"/editor/rooms/{room.id}"])
         page.get_by_text("explore this plan").click()
-        s.wait(lambda: s.viewer.state.plan is not None and not s.viewer.edit_mode)
+        s.wait(lambda: s.viewer.state.scenario is not None and not s.viewer.edit_mode)
         sid = s.viewer.session_id
         assert sid is not None
         r = s.client.post(f"/sessions/{sid}/step", json={"until": "space"})

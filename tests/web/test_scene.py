@@ -24,7 +24,7 @@ from web.scene import (
 from web.state import Chunked, ViewState
 
 from .conftest import event, passage, pose, room
-from .test_state import PLAN
+from .test_state import PLAN, WORLD
 
 
 def node(server: viser.ViserServer, name: str) -> viser.SceneNodeHandle:
@@ -39,7 +39,7 @@ def names(server: viser.ViserServer) -> set[str]:
 
 def explored_state() -> ViewState:
     """Two spaces joined by one passage, another found but not explored, echoes and a path."""
-    state = ViewState(PLAN)
+    state = ViewState(WORLD)
     evs = [
         event(0, "pose", true=pose(-2, 0), odom=pose(0, 0), corrected=pose(0, 0)),
         event(1, "readings", pose=pose(0, 0), points=[[6.0, 0.0], [0.0, 1.5]], space=0),
@@ -110,7 +110,7 @@ def test_a_session_is_drawn_layer_by_layer(viser_server: viser.ViserServer) -> N
 
 def test_echoes_are_float32_in_their_space_colour(viser_server: viser.ViserServer) -> None:
     drawer = SceneDrawer(viser_server.scene)
-    state = ViewState(PLAN)
+    state = ViewState(WORLD)
     far = [[123.456, -98.765]]  # float16 would be off by centimetres here
     state.apply_event(event(0, "readings", pose=pose(0, 0), points=far, space=3))
     drawer.draw(state)
@@ -123,7 +123,7 @@ def test_echoes_are_float32_in_their_space_colour(viser_server: viser.ViserServe
 
 def test_map_frame_objects_sit_over_the_truth(viser_server: viser.ViserServer) -> None:
     drawer = SceneDrawer(viser_server.scene)
-    state = ViewState(PLAN)
+    state = ViewState(WORLD)
     state.apply_event(event(0, "room_fitted", room=room(0, 1.0, 0.0, 2.0, 1.0), final=True))
     state.set_map_to_world(Pose2(10.0, 0.0, math.pi / 2))
     drawer.draw(state)
@@ -148,7 +148,7 @@ def test_static_walls_and_unchanged_rooms_are_not_sent_again(
     assert node(viser_server, "/truth/walls/mesh") is walls
     assert node(viser_server, "/map/rooms/0") is room0
     assert node(viser_server, "/echoes/0/0") is echo_chunk
-    assert drawer.draw_walls(PLAN) is False
+    assert drawer.draw_walls(WORLD) is False
     # A refit of room 0 is drawn again.
     state.apply_event(event(9, "room_fitted", room=room(0, 0.1, 0, 8, 3), final=True))
     drawer.draw(state)
@@ -157,7 +157,7 @@ def test_static_walls_and_unchanged_rooms_are_not_sent_again(
 
 def test_only_the_growing_chunk_is_resent(viser_server: viser.ViserServer) -> None:
     drawer = SceneDrawer(viser_server.scene)
-    state = ViewState(PLAN)
+    state = ViewState(WORLD)
     size = Chunked().size
     pts = np.random.default_rng(0).uniform(-3, 3, (size, 2)).tolist()
     state.apply_event(event(0, "readings", pose=pose(0, 0), points=pts, space=0))

@@ -9,6 +9,7 @@ import pytest
 
 from core.floorplan import FloorPlan
 from core.geometry import Pose2
+from core.scenario import Scenario
 from web.source import Message
 from web.state import LAYERS, Chunked, Trail, ViewState
 
@@ -27,10 +28,11 @@ PLAN = FloorPlan.from_dict(
         "start": {"x": -2.0, "y": 0.0, "theta": 0.0},
     }
 )
+WORLD = Scenario.from_plan(PLAN)
 
 
 def fresh() -> ViewState:
-    state = ViewState(PLAN)
+    state = ViewState(WORLD)
     state.dirty.clear()
     return state
 

@@ -116,7 +116,7 @@ def test_a_drawn_plan_is_saved_validated_and_explored(service: ServiceFactory) -
         # The editor shows it in the top-down view; exploring turns edit mode off.
         assert v.call(lambda: v.editor_explore({"seed": 1})).result(20).startswith("new session")
         assert not v.edit_mode
-        assert v.state.plan is not None and v.state.plan.name == "drawn floor"
+        assert v.state.scenario is not None and v.state.scenario.name == "drawn floor"
         v.call(lambda: v.step(until="space")).result(60)
         s.wait(lambda: v.state.panel.spaces >= 1)
 
@@ -209,3 +209,32 @@ def test_a_session_older_than_its_history_starts_from_a_snapshot(
         assert v.state.map_to_world.to_dict() == pytest.approx(
             truth["snapshot"]["map"]["map_to_world"]
         )
+
+
+def test_an_occupancy_map_is_offered_watched_and_drawn(
+    service: ServiceFactory, tmp_path: Path
+) -> None:
+    from core.explorer import ExploreOptions, Explorer
+    from core.exports import write_map_server
+    from core.floorplan import builtin_plan
+
+    explorer = Explorer.from_plan(builtin_plan("empty_room"), ExploreOptions(seed=0))
+    explorer.run()
+    folder = tmp_path / "maps"
+    write_map_server(explorer.map_dict(), folder, name="room")
+    with service(make_settings(tmp_path, maps=folder)) as s:
+        choices = {c.id: c for c in s.viewer.source.plans()}
+        assert choices["map-room"].kind == "map" and choices["empty_room"].kind == "plan"
+        controls = s.viewer._controls
+        assert controls is not None
+        s.wait(lambda: any("map-room" in label for label in controls.plan.options))
+        assert not any("map-room" in label for label in controls.edit_plan.options)
+        sid = s.create("map-room", seed=1)
+        s.wait(lambda: s.viewer.session_id == sid)
+        world = s.viewer.source.session_world(sid)
+        assert world.occupancy is not None and s.viewer.state.scenario is world
+        s.wait(lambda: not s.viewer.state.dirty)
+        assert "/truth/walls/mesh" in scene_names(s)
+        # the camera looks at the map's walls
+        x0, y0, x1, y1 = world.bounds()
+        assert x1 - x0 == pytest.approx(10.0, abs=1.5) and y1 - y0 == pytest.approx(6.0, abs=1.5)
