@@ -46,6 +46,8 @@ Opening = tuple[str, FloatArray, float]
 FRONT, FRONT_LEFT, LEFT, REAR, RIGHT, FRONT_RIGHT = range(6)
 #: Openings wider than this are a wall out of sight, not a door [m].
 MAX_DOOR_WIDTH = 2.5
+#: Most sides one wall-following loop drives (four make a loop of a well-fitted rectangle).
+MAX_SIDES = 8
 
 
 @dataclass(frozen=True)
@@ -771,15 +773,17 @@ class Explorer:
             yield self._room_event(space, final=False)
 
         yield self._phase("follow_walls")
-        openings = yield from self._follow_walls(space, points)
+        openings = yield from self._follow_walls(space, points, space_id, reference)
         space = self._fit(points, space_id, near=reference) or space
 
-        # Openings become passages, placed on the refitted rectangle.
+        # Openings become passages, placed on the refitted rectangle, on the wall that was
+        # being followed when the side sonar saw them.
         found: list[tuple[str, float, float]] = []
-        for _wall, centre_xy, width in openings:
-            w, offset, dist = space.nearest_wall(centre_xy)
-            if dist >= 0.8:
-                continue
+        d = self.options.follow_distance
+        for w, centre_xy, width in openings:
+            offset, dist = space.along(w, centre_xy)
+            if abs(dist - d) >= 0.4 or abs(offset) > space.wall_length(w) / 2:
+                continue  # not where the refitted wall is: seen from a wall that was not one
             # The same opening seen twice (a wall driven again after a detour): keep one.
             twin = next((f for f in found if f[0] == w and abs(f[1] - offset) < 0.5), None)
             if twin is None:
@@ -844,14 +848,18 @@ class Explorer:
         return p.in_frame(frame, self.map.space(p.origin).in_frame(frame)).to_dict()
 
     def _follow_walls(
-        self, space: Space, points: list[FloatArray]
+        self, space: Space, points: list[FloatArray], space_id: int, reference: float
     ) -> Generator[Event, None, list[Opening]]:
-        """Drive once around ``space`` with the wall on the right; collect openings.
+        """Drive around ``space`` with the wall on the right; collect openings.
 
         A wall follower, not a path through the fitted rectangle: each side is driven until
         the front sonar finds the next wall at the follow distance, so a rectangle fitted too
         small (a wall out of sonar range) does not cut the loop short. The side sonar keeps
-        the distance; where it reads much longer, the wall has an opening.
+        the distance; where it reads much longer, the wall has an opening. After the first
+        four sides the rectangle is refitted with everything seen, and the loop goes on,
+        side after side (at most :data:`MAX_SIDES`), until every wall of it has been driven
+        along: a first rectangle much smaller than the space (a corridor whose ends were out
+        of range) is not taken for the whole space.
 
         Returns (as the generator's value) a list of (wall, centre in the mapper's frame,
         width) for every opening seen.
@@ -865,20 +873,48 @@ class Explorer:
         here = self.estimate.xy
         first = int(np.argmin([np.hypot(*(c - here)) for c in corners]))
         yield from self._go_to(corners[first], space)
-        for k in range(4):
+        track: list[tuple[str, FloatArray]] = []  # (wall followed, position) at every step
+        for k in range(MAX_SIDES):
             i = (first + k) % 4
             wall = sides[i]
             heading = space.theta + i * math.pi / 2
             yield from self._turn(wrap_angle(heading - self.estimate.theta))
-            found = yield from self._follow_side(space, wall, heading, points)
+            found = yield from self._follow_side(space, wall, heading, points, track)
             for start, end, width in found:
                 openings.append((wall, (start + end) / 2, width))
+            if k >= 3:
+                space = self._fit(points, space_id, near=reference) or space
+                if all(self._followed(space, w, track) >= 0.6 for w in sides):
+                    break
         return openings
 
+    def _followed(self, space: Space, wall: str, track: list[tuple[str, FloatArray]]) -> float:
+        """The share of ``wall`` (less a follow distance at each end) driven along at about
+        the follow distance, the wall on the right."""
+        d = self.options.follow_distance
+        reach = space.wall_length(wall) / 2 - d
+        if reach <= 0.2:
+            return 1.0
+        bins = np.zeros(max(1, math.ceil(2 * reach / 0.2)), dtype=bool)
+        for followed, xy in track:
+            if followed != wall:
+                continue
+            offset, dist = space.along(wall, xy)
+            if abs(dist - d) < 0.35 and abs(offset) <= reach:
+                bins[min(len(bins) - 1, int((offset + reach) / 0.2))] = True
+        return float(bins.mean())
+
     def _follow_side(
-        self, space: Space, wall: str, heading: float, points: list[FloatArray]
+        self,
+        space: Space,
+        wall: str,
+        heading: float,
+        points: list[FloatArray],
+        track: list[tuple[str, FloatArray]],
     ) -> Generator[Event, None, list[tuple[FloatArray, FloatArray, float]]]:
-        """Follow one wall until the next; returns [(start xy, end xy, width)] of openings."""
+        """Follow one wall until the next; returns [(start xy, end xy, width)] of openings.
+
+        Every position driven through is added to ``track`` with ``wall``."""
         opts = self.options
         d, step = opts.follow_distance, 0.1
         right, front = self.ring[RIGHT], self.ring[FRONT]
@@ -922,6 +958,7 @@ class Explorer:
             points.append(self._beam_points(self.ring, r)[np.isfinite(r)])
             along.append(float(self.estimate.xy @ direction))
             positions.append(self.estimate.xy.copy())
+            track.append((wall, positions[-1]))
             side = float(r[RIGHT])
             ranges.append(side)
             wall_seen = math.isfinite(side) and abs(side - target) < 0.3
@@ -1096,7 +1133,18 @@ class Explorer:
         right = self.ring[RIGHT]
         target = d - (right.x * math.cos(right.yaw) + right.y * math.sin(right.yaw))
         along = np.array([-n[1], n[0]])  # driving this way keeps the wall on the right
-        lead = width / 2 + 1.5
+        # From 1.5 m before the door to 1.5 m past it, but no nearer a corner of the space
+        # than the follow distance: on a short wall (the end of a corridor) the run is cut
+        # short, and where it cannot take in a jamb on each side the door is not looked for.
+        corners = space.pose.apply(
+            np.array(
+                [[sx * space.width / 2, sy * space.height / 2] for sx in (-1, 1) for sy in (-1, 1)]
+            )
+        )
+        extent = (corners - door) @ along
+        lead = min(width / 2 + 1.5, -float(extent.min()) - d, float(extent.max()) - d)
+        if lead < width / 2 + 0.3:
+            return None
         start = door - n * d - along * lead
         ok = yield from self._go_to(start, space)
         if not ok:

@@ -109,6 +109,13 @@ class Space:
         u, v = self.local(np.asarray(point, dtype=np.float64).reshape(1, 2))[0]
         return bool(abs(u) <= self.width / 2 - margin and abs(v) <= self.height / 2 - margin)
 
+    def along(self, wall: str, point: npt.ArrayLike) -> tuple[float, float]:
+        """``point`` seen from ``wall``: (offset along it, distance inside it) [m]."""
+        p = np.asarray(point, dtype=np.float64) - np.array([self.x, self.y])
+        offset = float(p @ self.tangent(wall))
+        inside = self.half(wall) - float(p @ self.normal(wall))
+        return offset, inside
+
     def nearest_wall(self, point: npt.ArrayLike) -> tuple[str, float, float]:
         """The wall nearest ``point``: (wall, offset along it, distance from it) [m]."""
         u, v = self.local(np.asarray(point, dtype=np.float64).reshape(1, 2))[0]
