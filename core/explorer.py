@@ -490,18 +490,28 @@ class Explorer:
         self._apply_odometry(before)
         yield self._pose_event()
 
-    def _drive(self, distance: float, chunk: float = 0.25, sense: bool = True) -> Iterator[Event]:
-        """Drive straight in chunks, firing the ring after each; stops at contact."""
+    def _drive(
+        self,
+        distance: float,
+        chunk: float = 0.25,
+        sense: bool = True,
+        samples: list[tuple[float, FloatArray]] | None = None,
+    ) -> Iterator[Event]:
+        """Drive straight in chunks, firing the ring after each; stops at contact.
+
+        With ``samples``, each firing is added to it as (distance driven so far, ranges)."""
         n = max(1, math.ceil(abs(distance) / chunk))
-        for _ in range(n):
+        for k in range(n):
             before = self.state
             self.state = self.robot.translate(self.state, distance / n, self._motion_rng)
             self._apply_odometry(before)
             yield self._pose_event()
             if sense:
                 self.counters["ring_firings"] += 1
-                _, event = self._fire(self.ring, "ring")
+                r, event = self._fire(self.ring, "ring")
                 yield event
+                if samples is not None:
+                    samples.append((abs(distance) * (k + 1) / n, r))
             if self.state.collided:
                 return
 
@@ -522,30 +532,91 @@ class Explorer:
             return False
         return bool(_swept_clear(ends[0], ends[1], self.world.segments, radius))
 
-    def _go_straight(self, target: FloatArray) -> Iterator[Event]:
+    def _go_straight(
+        self, target: FloatArray, samples: list[tuple[float, FloatArray]] | None = None
+    ) -> Iterator[Event]:
         dx, dy = target - self.estimate.xy
         dist = math.hypot(dx, dy)
         if dist < 0.02:
             return
         yield from self._turn(wrap_angle(math.atan2(dy, dx) - self.estimate.theta))
-        yield from self._drive(dist)
+        yield from self._drive(dist, samples=samples)
 
     def _go_through(self, target: FloatArray, space: Space | None) -> Iterator[Event]:
-        """Drive to ``target`` in legs of at most 2.5 m, fixing the pose after each."""
+        """Drive to ``target`` in legs of at most 2.5 m, fixing the pose after each: the
+        heading from the side sonars along a wall the leg runs beside, then the position."""
+        correct = space is not None and self.options.pose_correction
         while True:
             offset = target - self.estimate.xy
             dist = float(np.hypot(*offset))
-            if dist <= 2.5 or space is None or not self.options.pose_correction:
-                yield from self._go_straight(target)
+            last = dist <= 2.5 or not correct
+            samples: list[tuple[float, FloatArray]] = []
+            yield from self._go_straight(
+                target if last else self.estimate.xy + offset * (2.0 / dist), samples
+            )
+            if self.state.collided or space is None or not correct:
                 return
-            yield from self._go_straight(self.estimate.xy + offset * (2.0 / dist))
-            if self.state.collided:
+            fix = self._heading_from_leg(space, samples)
+            if fix is not None:
+                yield fix
+            if last:
                 return
             r, event = self._fire(self.ring, "ring")
             yield event
             fix = self._correct_position(space, r, "leg")
             if fix is not None:
                 yield fix
+
+    def _heading_from_leg(
+        self, space: Space, samples: list[tuple[float, FloatArray]]
+    ) -> Event | None:
+        """Correct the heading from a straight leg driven beside a wall of ``space``.
+
+        The left and right sonars read the walls the leg runs along; a heading error makes
+        their ranges drift against what the rectangle expects (as in wall following). Only
+        walls the fit saw, beams within 10° of their normal, and readings within 0.25 m of
+        the expected range count.
+        """
+        heading = self.estimate.theta
+        rel = wrap_angle(heading - space.theta)
+        if abs(rel - round(rel / (math.pi / 2)) * (math.pi / 2)) > 0.17:
+            return None  # not along the walls
+        estimates = []
+        for index, sign in ((RIGHT, 1.0), (LEFT, -1.0)):
+            spec = self.ring[index]
+            along = spec.x * math.cos(spec.yaw) + spec.y * math.sin(spec.yaw)
+            angle = heading + spec.yaw
+            k = round(wrap_angle(angle - space.theta) / (math.pi / 2)) % 4
+            wall = WALLS[k]
+            if not space.supported[k]:
+                continue
+            normal = space.normal(wall)
+            cos = math.cos(angle) * normal[0] + math.sin(angle) * normal[1]
+            if cos < math.cos(0.17):
+                continue
+            s_list, e_list = [], []
+            # Every sample was taken at the estimate the leg ended with, less what was driven
+            # after it: the estimate moves along the heading only.
+            end_xy, total = self.estimate.xy, samples[-1][0] if samples else 0.0
+            step = np.array([math.cos(heading), math.sin(heading)])
+            for driven, ranges in samples:
+                r = float(ranges[index])
+                if not math.isfinite(r):
+                    continue
+                xy = end_xy - step * (total - driven)
+                _, inside = space.along(wall, xy)
+                expected = inside / cos
+                if abs(r + along - expected) < 0.25:
+                    s_list.append(driven)
+                    e_list.append(sign * (r + along - expected))
+            delta = heading_error_from_residuals(s_list, e_list, min_span=0.8)
+            if delta is not None:
+                estimates.append(delta)
+        if not estimates:
+            return None
+        before = self.estimate
+        self.estimate = Pose2(before.x, before.y, before.theta + float(np.mean(estimates)))
+        return self._correction_event(before, "heading from leg")
 
     def _go_to(
         self, target: FloatArray, space: Space | None = None
