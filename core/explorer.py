@@ -818,6 +818,12 @@ class Explorer:
         # With anchors, spaces share the first one's axes (the paper's rooms are parallel).
         parallel = self.map.spaces[0].theta if self.options.anchors and self.map.spaces else None
         space = self._fit(points, space_id, near=parallel)
+        if space is not None and parallel is not None and self.options.pose_correction:
+            # The sweep was taken from one spot: a rectangle turned off the shared axes is
+            # the robot's heading error, seen at once. Turn the sweep and the heading back.
+            fixed = yield from self._square_up(space, parallel, points)
+            if fixed:
+                space = self._fit(points, space_id, near=parallel) or space
         for _ in range(6):
             if space is not None:
                 break
@@ -912,6 +918,27 @@ class Explorer:
                 self._queue.append(p.id)
             yield self._event("passage_found", {"passage": self._passage_dict(p.id)})
         return None
+
+    def _square_up(
+        self, space: Space, parallel: float, points: list[FloatArray]
+    ) -> Generator[Event, None, bool]:
+        """Correct the heading by how far ``space`` is turned off the axes ``parallel`` [rad]
+        (modulo a quarter turn), turning ``points`` (seen from the robot's spot) with it.
+
+        Returns (as the generator's value) whether anything was corrected."""
+        rel = wrap_angle(space.theta - parallel)
+        delta = rel - round(rel / (math.pi / 2)) * (math.pi / 2)
+        if abs(delta) < math.radians(0.25):
+            return False
+        before = self.estimate
+        about = before.xy
+        c, s = math.cos(-delta), math.sin(-delta)
+        turn = np.array([[c, -s], [s, c]])
+        for k, pts in enumerate(points):
+            points[k] = (pts - about) @ turn.T + about
+        self.estimate = Pose2(before.x, before.y, before.theta - delta)
+        yield self._correction_event(before, "heading from parallel walls")
+        return True
 
     def _passage_dict(self, passage_id: int) -> dict[str, Any]:
         p = self.map.passage(passage_id)
