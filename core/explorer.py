@@ -678,9 +678,14 @@ class Explorer:
     # ---- fitting ----------------------------------------------------------------------------
 
     def _fit(
-        self, points: list[FloatArray], space_id: int, near: float | None = None
+        self,
+        points: list[FloatArray],
+        space_id: int,
+        near: float | None = None,
+        band: int | None = None,
     ) -> Space | None:
-        """Fit the space's rectangle; with ``near`` [rad], within ±3° of that orientation."""
+        """Fit the space's rectangle; with ``near`` [rad], within ±3° of that orientation;
+        ``band`` [cells] in place of the options' own."""
         pts = np.concatenate(points) if points else np.zeros((0, 2))
         pts = pts[np.isfinite(pts).all(axis=1)]
         if self._beyond is not None:
@@ -696,7 +701,7 @@ class Explorer:
             local,
             cell=opts.cell,
             theta_step_deg=opts.theta_step_deg if near is None else 0.5,
-            band=opts.band,
+            band=opts.band if band is None else band,
             min_size=1.0,
             max_size=min(40.0, float(np.hypot(*np.ptp(local, axis=0))) + opts.cell),
         )
@@ -817,20 +822,23 @@ class Explorer:
         yield from self._sweep(points)
         # With anchors, spaces share the first one's axes (the paper's rooms are parallel).
         parallel = self.map.spaces[0].theta if self.options.anchors and self.map.spaces else None
-        space = self._fit(points, space_id, near=parallel)
+        # Sweeps place a wall's echoes on an arc (each on its beam's axis, at the wall's
+        # perpendicular range): their fits take a wider band, or the arc tilts the rectangle.
+        wide = self.options.band + 1
+        space = self._fit(points, space_id, near=parallel, band=wide)
         if space is not None and parallel is not None and self.options.pose_correction:
             # The sweep was taken from one spot: a rectangle turned off the shared axes is
             # the robot's heading error, seen at once. Turn the sweep and the heading back.
             fixed = yield from self._square_up(space, parallel, points)
             if fixed:
-                space = self._fit(points, space_id, near=parallel) or space
+                space = self._fit(points, space_id, near=parallel, band=wide) or space
         for _ in range(6):
             if space is not None:
                 break
             # Nothing in sonar range (the middle of a large hall): move and look again.
             yield from self._wander(2.0)
             yield from self._sweep(points)
-            space = self._fit(points, space_id, near=parallel)
+            space = self._fit(points, space_id, near=parallel, band=wide)
         if space is None:
             return None
         yield self._room_event(space, final=False)
@@ -846,7 +854,7 @@ class Explorer:
                 continue
             yield from self._go_to(target, space)
             yield from self._sweep(scans)
-            space = self._fit(points + scans, space_id, near=reference) or space
+            space = self._fit(points + scans, space_id, near=reference, band=wide) or space
             yield self._room_event(space, final=False)
 
         yield self._phase("follow_walls")
@@ -977,13 +985,18 @@ class Explorer:
             wall = sides[i]
             heading = space.theta + i * math.pi / 2
             yield from self._turn(wrap_angle(heading - self.estimate.theta))
-            found = yield from self._follow_side(space, wall, heading, points, track)
+            # Past the first loop the refitted rectangle is the space: a side that leaves it
+            # has gone through a door, and ends there.
+            inside = space if k >= 4 else None
+            found = yield from self._follow_side(space, wall, heading, points, track, inside)
             for start, end, width in found:
                 openings.append((wall, (start + end) / 2, width))
             if k >= 3:
                 space = self._fit(points, space_id, near=reference) or space
                 if all(self._followed(space, w, track) >= 0.6 for w in sides):
                     break
+                if not space.contains(self.estimate.xy, margin=-0.3):
+                    break  # the loop strayed out of the space: no more sides from here
         return openings
 
     def _followed(self, space: Space, wall: str, track: list[tuple[str, FloatArray]]) -> float:
@@ -1009,10 +1022,12 @@ class Explorer:
         heading: float,
         points: list[FloatArray],
         track: list[tuple[str, FloatArray]],
+        inside: Space | None = None,
     ) -> Generator[Event, None, list[tuple[FloatArray, FloatArray, float]]]:
         """Follow one wall until the next; returns [(start xy, end xy, width)] of openings.
 
-        Every position driven through is added to ``track`` with ``wall``."""
+        Every position driven through is added to ``track`` with ``wall``. With
+        ``inside``, the side also ends where the robot leaves that rectangle by 0.3 m."""
         opts = self.options
         d, step = opts.follow_distance, 0.1
         right, front = self.ring[RIGHT], self.ring[FRONT]
@@ -1085,6 +1100,8 @@ class Explorer:
             ahead = float(r[FRONT])
             if ahead <= stop_front + 0.05:
                 break  # the next wall is at the follow distance: a corner
+            if inside is not None and not inside.contains(self.estimate.xy, margin=-0.3):
+                break  # out of the space (through a door)
             if firm_ahead and self._distance_to_wall(space, next_name) < d - 0.5:
                 break  # past a wall the fit saw well: the sonar looks through a door ahead
         if len(along) < 2:

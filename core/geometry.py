@@ -131,10 +131,20 @@ class Pose2:
     theta: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "x", _finite_number(self.x, "Pose2.x"))
-        object.__setattr__(self, "y", _finite_number(self.y, "Pose2.y"))
-        theta = _finite_number(self.theta, "Pose2.theta")
-        object.__setattr__(self, "theta", wrap_angle(theta))
+        x, y, theta = self.x, self.y, self.theta
+        if type(x) is float and type(y) is float and type(theta) is float:
+            # The common case (poses made by arithmetic on poses): one cheap test.
+            if not math.isfinite(x + y + theta):  # a NaN or an infinity (or an overflow)
+                _finite_number(x, "Pose2.x")
+                _finite_number(y, "Pose2.y")
+                _finite_number(theta, "Pose2.theta")
+        else:
+            object.__setattr__(self, "x", _finite_number(x, "Pose2.x"))
+            object.__setattr__(self, "y", _finite_number(y, "Pose2.y"))
+            theta = _finite_number(theta, "Pose2.theta")
+        if not -math.pi < theta <= math.pi:
+            theta = wrap_angle(theta)
+        object.__setattr__(self, "theta", theta)
 
     @classmethod
     def identity(cls) -> Pose2:
