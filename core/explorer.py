@@ -48,6 +48,8 @@ FRONT, FRONT_LEFT, LEFT, REAR, RIGHT, FRONT_RIGHT = range(6)
 MAX_DOOR_WIDTH = 2.5
 #: Most sides one wall-following loop drives (four make a loop of a well-fitted rectangle).
 MAX_SIDES = 8
+#: Largest position correction taken from one ring firing against a rectangle [m].
+MAX_POSITION_FIX = 0.4
 
 
 @dataclass(frozen=True)
@@ -740,6 +742,8 @@ class Explorer:
         fix = position_by_proportion(space, before, beams)
         if fix.used_u == 0 and fix.used_v == 0:
             return None
+        if before.distance_to(fix.pose) > MAX_POSITION_FIX:
+            return None  # a jump no odometry makes between fixes: readings of another wall
         self.estimate = fix.pose
         return self._correction_event(before, reason)
 
