@@ -5,6 +5,13 @@ then a loop along the walls that finds the passages and corrects its pose), goes
 unexplored passage, explores the space behind it, and so on, breadth first, until no passage
 is left. :class:`Explorer` runs this one :class:`~core.events.Event` at a time.
 
+The pose is corrected (when pose correction is on) against the rectangle of the space the
+robot is in: the heading from the drift of a side range along a wall (wall following, and any
+straight leg beside a wall), the position by proportion from one ring firing (a fix that would
+jump more than :data:`MAX_POSITION_FIX` is refused), along a wall at a mapped door found again
+with the side sonar, and, with anchors, the heading from a new space's first rectangle, whose
+axes the paper's floors share with the first space's.
+
 What the robot knows and what the simulator knows are kept apart: the mapper sees only
 odometry and sonar ranges; the true pose (``world``) is used to simulate them, to keep the
 robot from driving into walls it has not mapped (as a real robot's bumpers and local obstacle
@@ -253,6 +260,8 @@ class Explorer:
             "traversals": 0,
         }
         self._frame = Pose2.identity()  # the first space's frame in the mapper's frame
+        self._from_mapper = self._frame.inverse()  # mapper frame -> map frame
+        self._fired_points: FloatArray = np.zeros((0, 2))
         self._frame_fixed = False
         self._queue: deque[int] = deque()
         self._tries: dict[int, int] = {}
@@ -333,10 +342,10 @@ class Explorer:
         }
 
     def _to_map(self, pose: Pose2) -> Pose2:
-        return self.map_frame.inverse() @ pose
+        return self._from_mapper @ pose
 
     def _points_to_map(self, points: FloatArray) -> FloatArray:
-        return self._frame.inverse().apply(points) if len(points) else points
+        return self._from_mapper.apply(points) if len(points) else points
 
     def corrected_pose(self) -> Pose2:
         """Where the mapper believes the robot is, in the map frame."""
@@ -438,6 +447,7 @@ class Explorer:
         ranges = scan.ranges
         hit = np.isfinite(ranges)
         est_points = self._beam_points(sonars, ranges)
+        self._fired_points = est_points  # the last firing's points (mapper frame, inf kept)
         event = self._event(
             "readings",
             {
@@ -908,6 +918,7 @@ class Explorer:
 
         if space_id == 0 and not self._frame_fixed:
             self._frame = space.pose
+            self._from_mapper = self._frame.inverse()
             self._frame_fixed = True
         self.map = self.map.with_space(space)
         yield self._room_event(space, final=True)
@@ -1072,7 +1083,7 @@ class Explorer:
             self.counters["ring_firings"] += 1
             r, event = self._fire(self.ring, "ring")
             yield event
-            points.append(self._beam_points(self.ring, r)[np.isfinite(r)])
+            points.append(self._fired_points[np.isfinite(r)])
             along.append(float(self.estimate.xy @ direction))
             positions.append(self.estimate.xy.copy())
             track.append((wall, positions[-1]))

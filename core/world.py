@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
+from numba import njit
 
 from core.floorplan import EPS, SIDES, Door, DoorSide, FloorPlan, Room
 from core.geometry import (
@@ -279,6 +280,26 @@ class World:
             A bad point or radius.
         """
         xy = (pose_xy.x, pose_xy.y) if isinstance(pose_xy, Pose2) else pose_xy
+        if (
+            type(self).collides_many is World.collides_many
+            and isinstance(xy, tuple)
+            and len(xy) == 2
+            and type(xy[0]) is float
+            and type(xy[1]) is float
+            and math.isfinite(xy[0] + xy[1])
+        ):
+            # The robot's every substep asks this of a plain world: one compiled test.
+            return bool(
+                _disc_hits(
+                    xy[0],
+                    xy[1],
+                    _radius(radius),
+                    self._p,
+                    self._e,
+                    self.free_boxes,
+                    self.solid_boxes,
+                )
+            )
         pts = np.asarray(xy, dtype=np.float64)
         if pts.shape != (2,):
             raise ValueError(f"pose_xy must be a Pose2 or an (x, y) pair, got shape {pts.shape}")
@@ -408,6 +429,50 @@ def _dedupe(points: FloatArray) -> FloatArray:
     keys = np.round(points / 1e-6).astype(np.int64)
     _, first = np.unique(keys, axis=0, return_index=True)
     return np.asarray(points[np.sort(first)])
+
+
+@njit(cache=True, nogil=True)
+def _disc_hits(
+    x: float,
+    y: float,
+    r: float,
+    p: FloatArray,
+    e: FloatArray,
+    free_boxes: FloatArray,
+    solid_boxes: FloatArray,
+) -> bool:  # pragma: no cover - compiled
+    """:meth:`World.collides_many` for one disc, with the same arithmetic."""
+    best = np.inf
+    for m in range(p.shape[0]):
+        ex, ey = e[m, 0], e[m, 1]
+        dx, dy = x - p[m, 0], y - p[m, 1]
+        len2 = ex * ex + ey * ey
+        s = (dx * ex + dy * ey) / len2 if len2 > 0 else 0.0
+        s = min(max(s, 0.0), 1.0)
+        best = min(best, math.hypot(dx - s * ex, dy - s * ey))
+    if best < r:
+        return True
+    if free_boxes.shape[0] > 0:
+        inside = False
+        for b in range(free_boxes.shape[0]):
+            c, sn = math.cos(free_boxes[b, 2]), math.sin(free_boxes[b, 2])
+            dx, dy = x - free_boxes[b, 0], y - free_boxes[b, 1]
+            u = dx * c + dy * sn
+            v = -dx * sn + dy * c
+            margin = -1e-9
+            if abs(u) <= free_boxes[b, 3] / 2 - margin and abs(v) <= free_boxes[b, 4] / 2 - margin:
+                inside = True
+                break
+        if not inside:
+            return True
+    for b in range(solid_boxes.shape[0]):
+        c, sn = math.cos(solid_boxes[b, 2]), math.sin(solid_boxes[b, 2])
+        dx, dy = x - solid_boxes[b, 0], y - solid_boxes[b, 1]
+        u = dx * c + dy * sn
+        v = -dx * sn + dy * c
+        if abs(u) <= solid_boxes[b, 3] / 2 and abs(v) <= solid_boxes[b, 4] / 2:
+            return True
+    return False
 
 
 def _radius(radius: float) -> float:

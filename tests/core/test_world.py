@@ -172,3 +172,17 @@ def test_raycast_is_fast() -> None:
         world.raycast(origins, angles)
     per_call = (time.perf_counter() - t0) / n
     assert per_call < 500e-6, f"{per_call * 1e6:.0f} µs per 6-ray cast"  # ~20 µs typical
+
+
+@pytest.mark.parametrize("name", ["paper_floor", "cluttered", "rotated"])
+def test_one_disc_answers_as_many_discs(name: str) -> None:
+    world = World.from_plan(builtin_plan(name))
+    rng = np.random.default_rng(7)
+    lo = world.segments.reshape(-1, 2).min(axis=0) - 0.5
+    hi = world.segments.reshape(-1, 2).max(axis=0) + 0.5
+    pts = rng.uniform(lo, hi, (2000, 2))
+    for radius in (0.0, 0.25):
+        many = world.collides_many(pts, radius)
+        one = np.array([world.collides((float(x), float(y)), radius) for x, y in pts])
+        np.testing.assert_array_equal(one, many)
+        assert 0.05 < many.mean() < 0.95  # both kinds of answer are exercised
