@@ -47,7 +47,36 @@ from core.sonar import SonarModel, SonarSpec, rotating_sonar, simulate_scan, six
 from core.world import World
 
 FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
 Opening = tuple[str, FloatArray, float]
+
+
+def constant_depth_runs(ranges: FloatArray, tol: float = 0.02, min_run: int = 3) -> list[IntArray]:
+    """Runs of consecutive readings of a sweep (circular) at one depth, within ``tol`` of
+    it (relative, at least 2 cm): walls and corners seen square on."""
+    n = len(ranges)
+    finite = np.isfinite(ranges)
+    if not finite.any():
+        return []
+    start = 0 if finite.all() else int(np.argmin(finite))
+    out: list[IntArray] = []
+    current: list[int] = []
+    for k in [(start + i) % n for i in range(n)]:
+        r = float(ranges[k])
+        if (
+            current
+            and finite[k]
+            and abs(r - float(np.median(ranges[current]))) <= max(0.02, tol * r)
+        ):
+            current.append(k)
+            continue
+        if len(current) >= min_run:
+            out.append(np.array(current))
+        current = [k] if finite[k] else []
+    if len(current) >= min_run:
+        out.append(np.array(current))
+    return out
+
 
 # Ring indices of the default six-sonar ring (core.sonar.six_sonar_ring).
 FRONT, FRONT_LEFT, LEFT, REAR, RIGHT, FRONT_RIGHT = range(6)
@@ -262,6 +291,10 @@ class Explorer:
         self._frame = Pose2.identity()  # the first space's frame in the mapper's frame
         self._from_mapper = self._frame.inverse()  # mapper frame -> map frame
         self._fired_points: FloatArray = np.zeros((0, 2))
+        # The start in the mapper's frame: identity, until the first sweep (taken there) is
+        # registered against the first space's final rectangle.
+        self._start = Pose2.identity()
+        self._first_sweep: FloatArray | None = None
         self._frame_fixed = False
         self._queue: deque[int] = deque()
         self._tries: dict[int, int] = {}
@@ -309,18 +342,27 @@ class Explorer:
         """The map frame in the world frame: only the simulator knows it.
 
         The map frame's origin is the first space's centre, placed where the robot's own
-        estimate puts it (through the true start pose); its axes are the first space's axes,
-        whose orientation in the world no sonar can observe: they are taken as the true axes of
-        the room the robot started in (the quarter turn nearest the robot's estimate). Without
-        labelled rooms in the world, the robot's estimate is used for the orientation too.
+        estimate puts it (through the true start pose and where the first sweep puts the start
+        against that space); its axes are the first space's axes, whose orientation in the
+        world no sonar can observe: they are taken as the true axes of the room the robot
+        started in (the quarter turn nearest the robot's estimate), the map turned about the
+        start so that the start stays where the robot knows it is. Without labelled rooms in
+        the world, the robot's estimate is used for the orientation too.
         """
-        believed = self.state.odom_origin @ self._frame
+        believed = self._world_from_mapper() @ self._frame
         true = self._true_start_room()
         if true is None:
             return believed
-        theta = true[2]
-        turns = round(wrap_angle(believed.theta - theta) / (math.pi / 2))
-        return Pose2(believed.x, believed.y, theta + turns * (math.pi / 2))
+        turns = round(wrap_angle(believed.theta - true[2]) / (math.pi / 2))
+        theta = true[2] + turns * (math.pi / 2)
+        # Turned about the start, the one place whose world pose the robot knows: where the
+        # map puts the start stays on the true start.
+        start = (self._frame.inverse() @ self._start).xy
+        c, s = math.cos(theta), math.sin(theta)
+        at = self.state.odom_origin
+        return Pose2(
+            at.x - (c * start[0] - s * start[1]), at.y - (s * start[0] + c * start[1]), theta
+        )
 
     def _true_start_room(self) -> tuple[float, float, float] | None:
         start = self.state.odom_origin
@@ -336,10 +378,14 @@ class Explorer:
         """How far the mapper turned the first space from its true axes [deg]."""
         if not self._frame_fixed or self._true_start_room() is None:
             return None
-        believed = self.state.odom_origin @ self._frame
+        believed = self._world_from_mapper() @ self._frame
         return {
             "theta_deg": math.degrees(abs(wrap_angle(believed.theta - self.map_to_world.theta)))
         }
+
+    def _world_from_mapper(self) -> Pose2:
+        """The mapper's frame in the world: the true start, less where the mapper puts it."""
+        return self.state.odom_origin @ self._start.inverse()
 
     def _to_map(self, pose: Pose2) -> Pose2:
         return self._from_mapper @ pose
@@ -759,7 +805,7 @@ class Explorer:
 
     def _correction_event(self, before: Pose2, reason: str) -> Event:
         self.counters["corrections"] += 1
-        to_world = self.state.odom_origin
+        to_world = self._world_from_mapper()
         true = self.state.true
         event = self._event(
             "pose_corrected",
@@ -786,6 +832,8 @@ class Explorer:
     def _sweep(self, points: list[FloatArray]) -> Iterator[Event]:
         self.counters["sweeps"] += 1
         ranges, event = self._fire(self.sweep, "sweep")
+        if self._first_sweep is None:
+            self._first_sweep = ranges.copy()  # taken at the start, before any motion
         pts = self._beam_points(self.sweep, ranges)
         points.append(pts[np.isfinite(ranges)])
         yield event
@@ -919,6 +967,7 @@ class Explorer:
         if space_id == 0 and not self._frame_fixed:
             self._frame = space.pose
             self._from_mapper = self._frame.inverse()
+            self._start = self._register_start(space)
             self._frame_fixed = True
         self.map = self.map.with_space(space)
         yield self._room_event(space, final=True)
@@ -941,6 +990,53 @@ class Explorer:
                 self._queue.append(p.id)
             yield self._event("passage_found", {"passage": self._passage_dict(p.id)})
         return None
+
+    def _register_start(self, space: Space) -> Pose2:
+        """Where the first sweep, taken at the start, puts the start against ``space``.
+
+        Drift while the first space is explored moves its rectangle against the start; the
+        sweep fired at the start, before any motion, tells where the start really was. Each
+        run of constant depth in it (three readings or more) is a wall seen square on, at its
+        perpendicular range whatever the bearing's error; matched by bearing to a wall the
+        fit saw, it fixes the start's distance from that wall. The position is solved by
+        least squares along the directions the matched walls constrain (a corridor's side
+        walls fix only the cross position); it is never moved more than a metre.
+        """
+        ranges = self._first_sweep
+        if ranges is None or not self.options.pose_correction:
+            return Pose2.identity()
+        specs = self.sweep
+        yaws = np.array([sp.yaw for sp in specs])
+        reach = np.array([sp.x * math.cos(sp.yaw) + sp.y * math.sin(sp.yaw) for sp in specs])
+        normals = [space.normal(w) for w in WALLS]
+        rows: list[FloatArray] = []
+        rhs: list[float] = []
+        centre = np.array([space.x, space.y])
+        for run in constant_depth_runs(ranges):
+            bearing = float(np.angle(np.exp(1j * yaws[run]).mean()))
+            dist = float(np.median(ranges[run] + reach[run]))
+            for k, wall in enumerate(WALLS):
+                n = normals[k]
+                gap = abs(wrap_angle(bearing - math.atan2(n[1], n[0])))
+                if not space.supported[k] or gap > 0.3:
+                    continue
+                line = space.half(wall) + float(centre @ n)  # the wall: p·n = line
+                if abs(line - dist) > 0.5:
+                    continue  # another wall along that bearing (through a door)
+                rows.append(n)
+                rhs.append(line - dist)
+        if not rows:
+            return Pose2.identity()
+        a = np.array(rows)
+        b = np.array(rhs)
+        values, vectors = np.linalg.eigh(a.T @ a)
+        shift = np.zeros(2)
+        for value, vector in zip(values, vectors.T, strict=True):
+            if value >= 1.0:  # a direction at least one wall seen square on constrains
+                shift += vector * float(vector @ (a.T @ b)) / value
+        if float(np.hypot(*shift)) > 1.0:
+            return Pose2.identity()
+        return Pose2(float(shift[0]), float(shift[1]), 0.0)
 
     def _square_up(
         self, space: Space, parallel: float, points: list[FloatArray]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import statistics
 
+import numpy as np
 import pytest
 
 from core.events import EVENT_KINDS
@@ -93,3 +94,31 @@ def test_snapshot_is_json_and_says_where_everything_is() -> None:
 def test_bad_options_are_refused(field: str, value: object, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         ExploreOptions(**{field: value})  # type: ignore[arg-type]
+
+
+def test_constant_depth_runs_are_walls_seen_square_on() -> None:
+    from core.explorer import constant_depth_runs
+
+    inf = float("inf")
+    ranges = np.array([2.0, 2.01, 1.99, 2.0, inf, 3.0, 1.0, 1.005, 0.995, inf, 5.0, 5.05])
+    # The sweep is a circle read from its first gap on: 3.0 alone, 1.0 three times, 5.0 and
+    # 5.05 (within 2 % of 5 m) only twice, then 2.0 four times (within the 2 cm floor).
+    runs = [r.tolist() for r in constant_depth_runs(ranges)]
+    assert runs == [[6, 7, 8], [0, 1, 2, 3]]
+    assert constant_depth_runs(np.full(5, inf)) == []
+
+
+@pytest.mark.parametrize("name", ["empty_room", "rotated"])
+def test_the_map_is_placed_through_the_start_sweep(name: str) -> None:
+    # Drift while the first space is explored moves its rectangle against the start; the
+    # sweep fired at the start puts it back. Measured over 3 seeds: empty_room 0.03-0.08 m,
+    # rotated 0.04-0.10 m; before the registration, empty_room reached 0.48 m.
+    plan = builtin_plan(name)
+    errors = []
+    for seed in range(3):
+        explorer = Explorer.from_plan(plan, ExploreOptions(seed=seed))
+        explorer.run()
+        score = score_map(explorer.map_dict(), Truth.from_plan(plan))
+        assert score.mean_centre_error is not None
+        errors.append(score.mean_centre_error)
+    assert max(errors) < 0.2, errors
