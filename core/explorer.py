@@ -84,6 +84,8 @@ FRONT, FRONT_LEFT, LEFT, REAR, RIGHT, FRONT_RIGHT = range(6)
 MAX_DOOR_WIDTH = 2.5
 #: Most sides one wall-following loop drives (four make a loop of a well-fitted rectangle).
 MAX_SIDES = 8
+#: Nearest a fitted side may be and still go unechoed by the beams facing it, as a wall [m].
+OPEN_SIDE_RANGE = 1.5
 #: Largest position correction taken from one ring firing against a rectangle [m].
 MAX_POSITION_FIX = 0.4
 
@@ -295,6 +297,7 @@ class Explorer:
         # registered against the first space's final rectangle.
         self._start = Pose2.identity()
         self._first_sweep: FloatArray | None = None
+        self._last_sweep: tuple[FloatArray, Pose2] | None = None
         self._frame_fixed = False
         self._queue: deque[int] = deque()
         self._tries: dict[int, int] = {}
@@ -741,9 +744,10 @@ class Explorer:
         space_id: int,
         near: float | None = None,
         band: int | None = None,
+        span_deg: float = 3.0,
     ) -> Space | None:
-        """Fit the space's rectangle; with ``near`` [rad], within ±3° of that orientation;
-        ``band`` [cells] in place of the options' own."""
+        """Fit the space's rectangle; with ``near`` [rad], within ±``span_deg`` of that
+        orientation; ``band`` [cells] in place of the options' own."""
         pts = np.concatenate(points) if points else np.zeros((0, 2))
         pts = pts[np.isfinite(pts).all(axis=1)]
         if self._beyond is not None:
@@ -753,7 +757,7 @@ class Explorer:
         if len(pts) < 8:
             return None
         opts = self.options
-        base = 0.0 if near is None else near - math.radians(3.0)
+        base = 0.0 if near is None else near - math.radians(span_deg)
         local = Pose2(0.0, 0.0, -base).apply(pts) if near is not None else pts
         grid = HoughGrid.for_points(
             local,
@@ -764,7 +768,7 @@ class Explorer:
             max_size=min(40.0, float(np.hypot(*np.ptp(local, axis=0))) + opts.cell),
         )
         if near is not None:
-            grid = replace(grid, theta_max_deg=6.0)
+            grid = replace(grid, theta_max_deg=2 * span_deg)
         self.counters["fits"] += 1
         fit = fit_rectangle(local, grid)
         if near is not None:
@@ -834,6 +838,7 @@ class Explorer:
         ranges, event = self._fire(self.sweep, "sweep")
         if self._first_sweep is None:
             self._first_sweep = ranges.copy()  # taken at the start, before any motion
+        self._last_sweep = (ranges.copy(), self.estimate)
         pts = self._beam_points(self.sweep, ranges)
         points.append(pts[np.isfinite(ranges)])
         yield event
@@ -887,7 +892,7 @@ class Explorer:
         # Sweeps place a wall's echoes on an arc (each on its beam's axis, at the wall's
         # perpendicular range): their fits take a wider band, or the arc tilts the rectangle.
         wide = self.options.band + 1
-        space = self._fit(points, space_id, near=parallel, band=wide)
+        space = self._open_sides(self._fit(points, space_id, near=parallel, band=wide))
         if space is not None and parallel is not None and self.options.pose_correction:
             # The sweep was taken from one spot: a rectangle turned off the shared axes is
             # the robot's heading error, seen at once. Turn the sweep and the heading back.
@@ -921,7 +926,10 @@ class Explorer:
 
         yield self._phase("follow_walls")
         openings = yield from self._follow_walls(space, points, space_id, reference)
-        space = self._fit(points, space_id, near=reference) or space
+        # A space that shares no axes with earlier ones takes its orientation from the wall
+        # loop's dense readings, which may turn it further than the sweeps' rectangle allowed.
+        span = 3.0 if parallel is not None else 8.0
+        space = self._fit(points, space_id, near=reference, span_deg=span) or space
 
         # Openings become passages, placed on the refitted rectangle, on the wall that was
         # being followed when the side sonar saw them.
@@ -990,6 +998,34 @@ class Explorer:
                 self._queue.append(p.id)
             yield self._event("passage_found", {"passage": self._passage_dict(p.id)})
         return None
+
+    def _open_sides(self, space: Space | None) -> Space | None:
+        """``space`` with the walls the last sweep looked through marked as not seen.
+
+        A wall seen square on echoes at its perpendicular range; where the beams that face a
+        side nearer than :data:`OPEN_SIDE_RANGE` (within 10° of its normal) mostly read far
+        beyond it, or nothing, that side is open (the rest of a corridor out of range): the
+        few votes it got are stray echoes.
+        """
+        if space is None or self._last_sweep is None:
+            return space
+        ranges, pose = self._last_sweep
+        supported = list(space.supported)
+        for k, wall in enumerate(WALLS):
+            n = space.normal(wall)
+            _, dist = space.along(wall, pose.xy)
+            facing = [
+                float(r)
+                for spec, r in zip(self.sweep, ranges, strict=True)
+                if abs(wrap_angle(pose.theta + spec.yaw - math.atan2(n[1], n[0]))) <= 0.175
+            ]
+            seen = sum(1 for r in facing if abs(r - dist) < 0.3)
+            beyond = sum(1 for r in facing if not r < dist + 0.5)
+            if dist < OPEN_SIDE_RANGE and beyond >= 3 and beyond > 2 * seen:
+                supported[k] = False
+        if tuple(supported) == space.supported:
+            return space
+        return replace(space, supported=(supported[0], supported[1], supported[2], supported[3]))
 
     def _register_start(self, space: Space) -> Pose2:
         """Where the first sweep, taken at the start, puts the start against ``space``.
