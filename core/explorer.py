@@ -925,10 +925,10 @@ class Explorer:
             yield self._room_event(space, final=False)
 
         yield self._phase("follow_walls")
-        openings = yield from self._follow_walls(space, points, space_id, reference)
         # A space that shares no axes with earlier ones takes its orientation from the wall
         # loop's dense readings, which may turn it further than the sweeps' rectangle allowed.
         span = 3.0 if parallel is not None else 8.0
+        openings = yield from self._follow_walls(space, points, space_id, reference, span)
         space = self._fit(points, space_id, near=reference, span_deg=span) or space
 
         # Openings become passages, placed on the refitted rectangle, on the wall that was
@@ -1101,7 +1101,12 @@ class Explorer:
         return p.in_frame(frame, self.map.space(p.origin).in_frame(frame)).to_dict()
 
     def _follow_walls(
-        self, space: Space, points: list[FloatArray], space_id: int, reference: float
+        self,
+        space: Space,
+        points: list[FloatArray],
+        space_id: int,
+        reference: float,
+        span_deg: float = 3.0,
     ) -> Generator[Event, None, list[Opening]]:
         """Drive around ``space`` with the wall on the right; collect openings.
 
@@ -1113,6 +1118,8 @@ class Explorer:
         side after side (at most :data:`MAX_SIDES`), until every wall of it has been driven
         along: a first rectangle much smaller than the space (a corridor whose ends were out
         of range) is not taken for the whole space.
+
+        The refits turn at most ``span_deg`` from ``reference``, as the space's final fit.
 
         Returns (as the generator's value) a list of (wall, centre in the mapper's frame,
         width) for every opening seen.
@@ -1139,7 +1146,7 @@ class Explorer:
             for start, end, width in found:
                 openings.append((wall, (start + end) / 2, width))
             if k >= 3:
-                space = self._fit(points, space_id, near=reference) or space
+                space = self._fit(points, space_id, near=reference, span_deg=span_deg) or space
                 if all(self._followed(space, w, track) >= 0.6 for w in sides):
                     break
                 if not space.contains(self.estimate.xy, margin=-0.3):
