@@ -407,21 +407,29 @@ def _cast_kernel(
 
 
 @njit(cache=True, nogil=True)
+def nearest_segment_distance(
+    x: float, y: float, p: FloatArray, e: FloatArray
+) -> float:  # pragma: no cover - compiled
+    """Distance [m] from (x, y) to the nearest segment (``inf`` when M = 0); compiled, for
+    compiled callers; ``p`` and ``e`` come from :func:`segment_arrays`."""
+    best = np.inf
+    for m in range(p.shape[0]):
+        ex, ey = e[m, 0], e[m, 1]
+        dx, dy = x - p[m, 0], y - p[m, 1]
+        len2 = ex * ex + ey * ey
+        s = (dx * ex + dy * ey) / len2 if len2 > 0 else 0.0
+        s = min(max(s, 0.0), 1.0)
+        d = math.hypot(dx - s * ex, dy - s * ey)
+        best = min(best, d)
+    return best
+
+
+@njit(cache=True, nogil=True)
 def _min_distance_kernel(
     points: FloatArray, p: FloatArray, e: FloatArray, out: FloatArray
 ) -> None:  # pragma: no cover - compiled
     for n in range(points.shape[0]):
-        x, y = points[n, 0], points[n, 1]
-        best = np.inf
-        for m in range(p.shape[0]):
-            ex, ey = e[m, 0], e[m, 1]
-            dx, dy = x - p[m, 0], y - p[m, 1]
-            len2 = ex * ex + ey * ey
-            s = (dx * ex + dy * ey) / len2 if len2 > 0 else 0.0
-            s = min(max(s, 0.0), 1.0)
-            d = math.hypot(dx - s * ex, dy - s * ey)
-            best = min(best, d)
-        out[n] = best
+        out[n] = nearest_segment_distance(points[n, 0], points[n, 1], p, e)
 
 
 def min_segment_distance(points: FloatArray, p: FloatArray, e: FloatArray) -> FloatArray:
@@ -537,19 +545,28 @@ def points_in_any_box(points: FloatArray, boxes: FloatArray, margin: float = 0.0
 
 
 @njit(cache=True, nogil=True)
+def in_any_box(
+    x: float, y: float, boxes: FloatArray, margin: float
+) -> bool:  # pragma: no cover - compiled
+    """Whether (x, y) lies in at least one box shrunk by ``margin``; compiled, for compiled
+    callers."""
+    for b in range(boxes.shape[0]):
+        c, s = math.cos(boxes[b, 2]), math.sin(boxes[b, 2])
+        dx, dy = x - boxes[b, 0], y - boxes[b, 1]
+        u = dx * c + dy * s
+        v = -dx * s + dy * c
+        if abs(u) <= boxes[b, 3] / 2 - margin and abs(v) <= boxes[b, 4] / 2 - margin:
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
 def _any_box_kernel(
     points: FloatArray, boxes: FloatArray, margin: float, out: BoolArray
 ) -> None:  # pragma: no cover - compiled
     for n in range(points.shape[0]):
-        x, y = points[n, 0], points[n, 1]
-        for b in range(boxes.shape[0]):
-            c, s = math.cos(boxes[b, 2]), math.sin(boxes[b, 2])
-            dx, dy = x - boxes[b, 0], y - boxes[b, 1]
-            u = dx * c + dy * s
-            v = -dx * s + dy * c
-            if abs(u) <= boxes[b, 3] / 2 - margin and abs(v) <= boxes[b, 4] / 2 - margin:
-                out[n] = True
-                break
+        if in_any_box(points[n, 0], points[n, 1], boxes, margin):
+            out[n] = True
 
 
 def json_number(value: float) -> float | None:

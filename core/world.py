@@ -42,7 +42,9 @@ from core.geometry import (
     as_points,
     as_segments,
     cast_prepared,
+    in_any_box,
     min_segment_distance,
+    nearest_segment_distance,
     points_in_any_box,
     points_in_boxes,
     segment_arrays,
@@ -442,37 +444,11 @@ def _disc_hits(
     solid_boxes: FloatArray,
 ) -> bool:  # pragma: no cover - compiled
     """:meth:`World.collides_many` for one disc, with the same arithmetic."""
-    best = np.inf
-    for m in range(p.shape[0]):
-        ex, ey = e[m, 0], e[m, 1]
-        dx, dy = x - p[m, 0], y - p[m, 1]
-        len2 = ex * ex + ey * ey
-        s = (dx * ex + dy * ey) / len2 if len2 > 0 else 0.0
-        s = min(max(s, 0.0), 1.0)
-        best = min(best, math.hypot(dx - s * ex, dy - s * ey))
-    if best < r:
+    if nearest_segment_distance(x, y, p, e) < r:
         return True
-    if free_boxes.shape[0] > 0:
-        inside = False
-        for b in range(free_boxes.shape[0]):
-            c, sn = math.cos(free_boxes[b, 2]), math.sin(free_boxes[b, 2])
-            dx, dy = x - free_boxes[b, 0], y - free_boxes[b, 1]
-            u = dx * c + dy * sn
-            v = -dx * sn + dy * c
-            margin = -1e-9
-            if abs(u) <= free_boxes[b, 3] / 2 - margin and abs(v) <= free_boxes[b, 4] / 2 - margin:
-                inside = True
-                break
-        if not inside:
-            return True
-    for b in range(solid_boxes.shape[0]):
-        c, sn = math.cos(solid_boxes[b, 2]), math.sin(solid_boxes[b, 2])
-        dx, dy = x - solid_boxes[b, 0], y - solid_boxes[b, 1]
-        u = dx * c + dy * sn
-        v = -dx * sn + dy * c
-        if abs(u) <= solid_boxes[b, 3] / 2 and abs(v) <= solid_boxes[b, 4] / 2:
-            return True
-    return False
+    if free_boxes.shape[0] > 0 and not in_any_box(x, y, free_boxes, -1e-9):
+        return True
+    return in_any_box(x, y, solid_boxes, 0.0)
 
 
 def _radius(radius: float) -> float:
