@@ -8,15 +8,18 @@ it, and the last few loaded are kept. The files are never written.
 
 from __future__ import annotations
 
+import asyncio
 import collections
 import threading
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from core.scenario import Scenario, is_map_file
 from server.errors import NotFound, Unprocessable
-from server.schemas import Pose, WorldMapOut, WorldMapSummary
+from server.plans import PlanService
+from server.schemas import FloorPlanIn, Pose, WorldMapOut, WorldMapSummary
 
 MAP_PREFIX = "map-"
 #: Maps kept loaded (a large floor's world is a few MB).
@@ -101,3 +104,28 @@ class MapLibrary:
             free_area=scenario.floor_area,
             walls=np.round(scenario.world.segments, 3).tolist(),
         )
+
+
+async def resolve_world(
+    plan: str | FloorPlanIn,
+    plans: PlanService,
+    maps: MapLibrary,
+    where: Sequence[str | int],
+) -> tuple[str, Scenario]:
+    """The id (``"inline"`` for a plan given whole) and the world a session explores.
+
+    ``plan`` is a map id, a plan id or a floor plan, validated with its problems located under
+    ``where``. Loading a map and building a plan's walls run off the event loop.
+
+    Raises
+    ------
+    NotFound, Unprocessable, ApiError
+        No such map or plan, a map that does not load, an invalid plan.
+    """
+    if isinstance(plan, str) and maps.knows(plan):
+        return plan, await asyncio.to_thread(maps.resolve, plan)
+    if isinstance(plan, str):
+        plan_id, floor = plan, plans.resolve(plan)
+    else:
+        plan_id, floor = "inline", plans.validate(plan, where)
+    return plan_id, await asyncio.to_thread(Scenario.from_plan, floor)

@@ -21,7 +21,7 @@ import pydantic
 from core.floorplan import FloorPlan
 from core.scenario import Scenario
 from server.errors import ApiError
-from server.maps import MapLibrary
+from server.maps import MapLibrary, resolve_world
 from server.plans import PlanService
 from server.schemas import ErrorItem, FloorPlanIn
 from server.sessions import Session, SessionManager, StreamItem, stream_id
@@ -201,15 +201,8 @@ class ServiceSource:
         self, plan: str | Mapping[str, Any], options: Mapping[str, Any]
     ) -> str:
         try:
-            if isinstance(plan, str) and self.maps.knows(plan):
-                plan_id, world = plan, await asyncio.to_thread(self.maps.resolve, plan)
-            else:
-                if isinstance(plan, str):
-                    plan_id, resolved = plan, self.plan_service.resolve(plan)
-                else:
-                    plan_id = "inline"
-                    resolved = self.plan_service.validate(self._body(plan), ["plan"])
-                world = await asyncio.to_thread(Scenario.from_plan, resolved)
+            wanted = plan if isinstance(plan, str) else self._body(plan)
+            plan_id, world = await resolve_world(wanted, self.plan_service, self.maps, ["plan"])
             session = await self.sessions.create(plan_id, world, dict(options))
         except ApiError as exc:
             raise _rejected(exc) from None

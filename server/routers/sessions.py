@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import asyncio
 from collections.abc import AsyncIterable
 from typing import Annotated, Any, Literal
 
@@ -11,10 +10,10 @@ from fastapi.responses import JSONResponse
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 
 from core.exports import map_to_geojson
-from core.scenario import Scenario
 from server import export
 from server.convert import event_to_schema
 from server.deps import MapsDep, PlansDep, SessionDep, SessionsDep
+from server.maps import resolve_world
 from server.routing import FastJSONRoute
 from server.schemas import (
     ErrorOut,
@@ -78,14 +77,7 @@ async def create_session(
     Answered with its ``id`` and state. The same world, options and seed always give the same
     events and map.
     """
-    if isinstance(body.plan, str) and maps.knows(body.plan):
-        plan_id, scenario = body.plan, await asyncio.to_thread(maps.resolve, body.plan)
-    else:
-        if isinstance(body.plan, str):
-            plan_id, plan = body.plan, plans.resolve(body.plan)
-        else:
-            plan_id, plan = "inline", plans.validate(body.plan, ["body", "plan"])
-        scenario = await asyncio.to_thread(Scenario.from_plan, plan)  # walls: off the loop
+    plan_id, scenario = await resolve_world(body.plan, plans, maps, ["body", "plan"])
     requested = body.model_dump(exclude={"plan"})
     session = await sessions.create(plan_id, scenario, requested)
     return SessionState(**await sessions.state(session))
