@@ -110,15 +110,17 @@ def running_service(db_dir: Path) -> Iterator[str]:
 
 
 class RawClient:
-    """One keep-alive HTTP/1.1 connection over a plain socket: the least a client can cost,
-    to tell the service's share of a round trip from httpx's."""
+    """One keep-alive HTTP/1.1 connection over a plain socket, as a C load generator (wrk,
+    ab) uses it: what a round trip costs the service and the loopback, without a client
+    library's own work."""
 
     def __init__(self, base: str) -> None:
         host, port = base.removeprefix("http://").split(":")
         self.sock = socket.create_connection((host, int(port)))
         self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
 
-    def post(self, path: str, body: bytes) -> int:
+    def post(self, path: str, body: bytes) -> tuple[int, dict[str, str]]:
+        """Status and headers (lower-case names) of one request; the body is read whole."""
         head = (
             f"POST {path} HTTP/1.1\r\nHost: bench\r\nContent-Type: application/json\r\n"
             f"Content-Length: {len(body)}\r\n\r\n"
@@ -126,17 +128,17 @@ class RawClient:
         self.sock.sendall(head.encode() + body)
         data = b""
         while b"\r\n\r\n" not in data:
-            data += self.sock.recv(65536)
+            chunk = self.sock.recv(65536)
+            if not chunk:
+                raise ConnectionError("the service closed the connection")
+            data += chunk
         header, _, rest = data.partition(b"\r\n\r\n")
-        lines = header.decode("latin-1").split("\r\n")
-        length = next(
-            int(v)
-            for k, _, v in (h.partition(":") for h in lines[1:])
-            if k.lower() == "content-length"
-        )
+        status, *lines = header.decode("latin-1").split("\r\n")
+        fields = {k.strip().lower(): v.strip() for k, _, v in (h.partition(":") for h in lines)}
+        length = int(fields["content-length"])
         while len(rest) < length:
             rest += self.sock.recv(65536)
-        return int(lines[0].split()[1])
+        return int(status.split()[1]), fields
 
     def close(self) -> None:
         self.sock.close()
@@ -177,31 +179,41 @@ def bench_fit(base: str, n_requests: int, n_clients: int) -> None:
     body = json.dumps({"points": pts.tolist(), "grid": GRID}).encode()
     headers = {"content-type": "application/json"}
 
-    searched: list[float] = []  # the search time of each request, from Server-Timing [s]
-
-    def post(client: httpx.Client) -> None:
+    def through_httpx(client: httpx.Client) -> float:
+        """One fit through httpx; the search time the service reports for it [s]."""
         response = client.post("/fit", content=body, headers=headers)
         response.raise_for_status()
-        searched.append(server_timing(response.headers["server-timing"]))
+        return server_timing(response.headers["server-timing"])
 
-    rows: list[tuple[str, list[float], float]] = [("in-process", local, sum(local))]
+    def through_socket(raw: RawClient) -> float:
+        status, fields = raw.post("/fit", body)
+        if status != 200:
+            raise RuntimeError(f"POST /fit answered {status}")
+        return server_timing(fields["server-timing"])
+
+    # The two clients take turns, request by request, so that both see the machine alike.
+    series: dict[str, tuple[list[float], list[float]]] = {"httpx": ([], []), "socket": ([], [])}
     with httpx.Client(base_url=base, timeout=30) as client:
+        raw = RawClient(base)
         for _ in range(20):
-            post(client)
-            client.get("/health")
+            through_httpx(client)
+            through_socket(raw)
         health = timed(lambda: client.get("/health").raise_for_status(), n_requests)
-        searched.clear()
-        start = time.perf_counter()
-        one = timed(lambda: post(client), n_requests)
-        one_searched = list(searched)
-        rows.append(("HTTP, 1 client", one, time.perf_counter() - start))
-    raw = RawClient(base)
-    for _ in range(20):
-        raw.post("/fit", body)
-    start = time.perf_counter()
-    bare = timed(lambda: raw.post("/fit", body), n_requests)
-    rows.append(("  (raw socket)", bare, time.perf_counter() - start))
-    raw.close()
+        for _ in range(n_requests):
+            for name, call in (
+                ("httpx", lambda: through_httpx(client)),
+                ("socket", lambda: through_socket(raw)),
+            ):
+                t0 = time.perf_counter()
+                searched = call()
+                series[name][0].append(time.perf_counter() - t0)
+                series[name][1].append(searched)
+        raw.close()
+    rows: list[tuple[str, list[float], float]] = [
+        ("in-process", local, sum(local)),
+        ("HTTP, 1 client", series["socket"][0], sum(series["socket"][0])),
+        ("  (through httpx)", series["httpx"][0], sum(series["httpx"][0])),
+    ]
 
     per_client = max(1, n_requests // n_clients)
     samples: list[float] = []
@@ -209,8 +221,8 @@ def bench_fit(base: str, n_requests: int, n_clients: int) -> None:
 
     def worker() -> None:
         with httpx.Client(base_url=base, timeout=30) as client:
-            post(client)
-            got = timed(lambda: post(client), per_client)
+            through_httpx(client)
+            got = timed(lambda: through_httpx(client), per_client)
         with lock:
             samples.extend(got)
 
@@ -227,22 +239,25 @@ def bench_fit(base: str, n_requests: int, n_clients: int) -> None:
     for label, times, wall in rows:
         p50, p99 = percentiles(times)
         print(f"{label:<18}{p50:>10.2f}{p99:>10.2f}{len(times) / wall:>10.0f}{len(times):>7}")
-    overhead = percentiles([t - s for t, s in zip(one, one_searched, strict=True)])[0]
-    verdict = "within" if overhead <= 2.0 else "over"
+
+    def overhead(name: str) -> float:
+        times, searched = series[name]
+        return percentiles([t - s for t, s in zip(times, searched, strict=True)])[0]
+
+    bare, lib = overhead("socket"), overhead("httpx")
+    verdict = "within" if bare <= 2.0 else "over"
     print(
-        f"search inside the service (Server-Timing), 1 client: p50 "
-        f"{percentiles(one_searched)[0]:.2f} ms"
+        "search inside the service (Server-Timing), 1 client: p50 "
+        f"{percentiles(series['socket'][1])[0]:.2f} ms"
     )
     print(
-        f"HTTP overhead at p50, 1 client (round trip less its own search): {overhead:.2f} ms "
+        f"HTTP overhead at p50, 1 client (round trip less its own search): {bare:.2f} ms "
         f"({verdict} the 2 ms target)"
     )
+    print(f"  through httpx: {lib:.2f} ms, of which httpx's own work about {lib - bare:.2f} ms")
     print(
-        f"  HTTP p50 less the in-process p50: {percentiles(one)[0] - percentiles(local)[0]:.2f} ms"
-    )
-    print(
-        f"  with a bare-socket client instead of httpx: "
-        f"{percentiles(bare)[0] - percentiles(local)[0]:.2f} ms"
+        "  HTTP p50 less the in-process p50: "
+        f"{percentiles(series['socket'][0])[0] - percentiles(local)[0]:.2f} ms"
     )
     print(f"  for scale, GET /health through httpx at p50: {percentiles(health)[0]:.2f} ms")
 

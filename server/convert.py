@@ -10,16 +10,18 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
+import pydantic
+import pydantic_core
 
 from core.events import Event
 from core.floorplan import FloorPlan, PlanError
 from core.hough import HoughGrid, RectangleFit, grid_for
 from server.errors import Unprocessable, problems_error
-from server.schemas import EventOut, FitOut, FloorPlanIn, GridIn, GridOut
+from server.schemas import COORD_LIMIT, EventOut, FitIn, FitOut, FloorPlanIn, GridIn, GridOut
 
 # --------------------------------------------------------------------------------------------
 # Floor plans
@@ -53,6 +55,57 @@ def plan_from_stored(data: dict[str, Any]) -> FloorPlan:
 
 # --------------------------------------------------------------------------------------------
 # The rectangle fit
+
+
+class FitJob(NamedTuple):
+    """A ``POST /fit`` body, read: the points as an (N, 2) array [m], the grid, ``canonical``."""
+
+    points: npt.NDArray[np.float64]
+    grid: GridIn
+    canonical: bool
+
+    @classmethod
+    def from_schema(cls, body: FitIn) -> FitJob:
+        return cls(points_from_schema(body.points), body.grid, body.canonical)
+
+
+_FIT_KEYS = frozenset(FitIn.model_fields)
+_NUMBERS = frozenset((float, int))
+
+
+def fit_job_from_json(raw: bytes) -> FitJob | None:
+    """A ``POST /fit`` body read straight into numpy, or None for any body it does not take.
+
+    A body that is plainly right (a JSON object of known keys; points a list of pairs of
+    numbers, finite and within ``COORD_LIMIT``; a grid ``GridIn`` takes; ``canonical`` a
+    boolean) gives what ``FitIn`` would give, in a third of the time: the points never become
+    pydantic values. Everything else is None, for ``FitIn`` to validate and to say precisely
+    what is wrong and where.
+    """
+    try:
+        data = pydantic_core.from_json(raw)
+    except ValueError:
+        return None
+    if type(data) is not dict or not data.keys() <= _FIT_KEYS:
+        return None
+    points = data.get("points")
+    canonical = data.get("canonical", False)
+    if type(points) is not list or type(canonical) is not bool:
+        return None
+    # strict as FitIn: lists of exactly two numbers, no booleans (``type(True) is bool``)
+    if set(map(type, points)) != {list} or set(map(len, points)) != {2}:
+        return None
+    flat = list(itertools.chain.from_iterable(points))
+    if not set(map(type, flat)) <= _NUMBERS:
+        return None
+    try:
+        xy = np.array(flat, dtype=np.float64).reshape(-1, 2)
+        grid = GridIn.model_validate(data.get("grid", {}))
+    except (OverflowError, pydantic.ValidationError):
+        return None
+    if not np.all(np.abs(xy) <= COORD_LIMIT):  # also false for NaN
+        return None
+    return FitJob(xy, grid, canonical)
 
 
 def points_from_schema(points: list[list[float]]) -> npt.NDArray[np.float64]:

@@ -18,9 +18,9 @@ import numpy as np
 import numpy.typing as npt
 
 from core.hough import HoughGrid, RectangleFit, fit_rectangle, warm_up
-from server.convert import fit_to_schema, grid_from_schema, points_from_schema
+from server.convert import FitJob, fit_to_schema, grid_from_schema
 from server.errors import TooLarge, TooMany, Unprocessable
-from server.schemas import FitIn, FitOut
+from server.schemas import FitOut
 from server.settings import Settings
 
 
@@ -54,13 +54,13 @@ class Fitter:
     def close(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)
 
-    def _finished(self, job: asyncio.Future[Timed]) -> None:
+    def _finished(self, search: asyncio.Future[Timed]) -> None:
         self._free.release()
-        if not job.cancelled():
-            job.exception()  # retrieved: a fit nobody waits for any more may still fail
+        if not search.cancelled():
+            search.exception()  # retrieved: a fit nobody waits for any more may still fail
 
-    async def fit(self, body: FitIn) -> tuple[FitOut, float]:
-        """The best rectangle for ``body``, and the seconds its search took.
+    async def fit(self, job: FitJob) -> tuple[FitOut, float]:
+        """The best rectangle for ``job``, and the seconds its search took.
 
         Raises
         ------
@@ -71,13 +71,13 @@ class Fitter:
         TooMany
             Every slot busy for ``fit_seconds``.
         """
-        if len(body.points) > self.max_points:
+        points = job.points
+        if len(points) > self.max_points:
             raise TooLarge(
-                f"points: {len(body.points)} points, more than the limit of {self.max_points} "
+                f"points: {len(points)} points, more than the limit of {self.max_points} "
                 "(ROOMGRAPH_MAX_FIT_POINTS)"
             )
-        points = points_from_schema(body.points)
-        grid = grid_from_schema(body.grid, points)
+        grid = grid_from_schema(job.grid, points)
         if self._free.locked():  # the common case, a free slot, costs no timer
             try:
                 await asyncio.wait_for(self._free.acquire(), self.seconds)
@@ -88,17 +88,17 @@ class Fitter:
         else:
             await self._free.acquire()
         loop = asyncio.get_running_loop()
-        job = loop.run_in_executor(self._pool, _timed_fit, points, grid)
-        job.add_done_callback(self._finished)
-        # asyncio.wait leaves the job running past the timeout (it holds its slot till done).
-        done, _ = await asyncio.wait({job}, timeout=self.seconds)
+        search = loop.run_in_executor(self._pool, _timed_fit, points, grid)
+        search.add_done_callback(self._finished)
+        # asyncio.wait leaves the search running past the timeout (it holds its slot till done).
+        done, _ = await asyncio.wait({search}, timeout=self.seconds)
         if not done:
             raise Unprocessable(
                 f"the search ran for more than {self.seconds:g} s (ROOMGRAPH_FIT_SECONDS): "
                 f"these {len(points)} points outline no rectangle clearly enough; use fewer "
                 "points, a coarser cell or theta step, or narrower size ranges"
             )
-        fit, seconds = job.result()
-        if body.canonical:
+        fit, seconds = search.result()
+        if job.canonical:
             fit = fit.canonical()
         return fit_to_schema(fit, grid), seconds
