@@ -2,8 +2,9 @@
 
 A session is made and stepped through the HTTP API; the browser must then hold the scene
 nodes of the rooms, the robot and the room graph, a tab opened late must get the same scene at
-once, and the screenshot must not be blank. The screenshot is kept in ``tests/artifacts/``
-and copied to ``docs/viewer.png`` for the README.
+once, and the screenshot must not be blank. The screenshot is kept in ``tests/artifacts/``;
+with ``ROOMGRAPH_UPDATE_SCREENSHOT=1`` (``make screenshot``) it is also copied to
+``docs/viewer.png`` for the README, so an ordinary test run leaves the tree as it was.
 
 Without Chromium or Playwright the test is skipped on a laptop; with ``CI`` set it fails.
 Playwright never downloads a browser here: it drives ``/usr/bin/chromium`` (the ``chromium``
@@ -171,8 +172,8 @@ def test_the_browser_shows_a_session_stepped_through_the_api(
         coloured = (pixels.max(axis=2) - pixels.min(axis=2)) > 40
         assert coloured.mean() > 0.01, "the screenshot is (nearly) blank"
         assert len(np.unique(pixels.reshape(-1, 3), axis=0)) > 200
-        README_COPY.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(ARTIFACTS / "viewer.png", README_COPY)
+        if os.environ.get("ROOMGRAPH_UPDATE_SCREENSHOT") == "1":
+            shutil.copyfile(ARTIFACTS / "viewer.png", README_COPY)
 
 
 def test_a_room_drawn_with_two_clicks_is_explored(
