@@ -44,6 +44,7 @@ from core.hough import HoughGrid, fit_rectangle
 from core.mapper import WALLS, HybridMap, Passage, Space, anchor_delta, place_passage
 from core.robot import OdometryModel, Robot, RobotState
 from core.sonar import SonarModel, SonarSpec, rotating_sonar, simulate_scan, six_sonar_ring
+from core.sweeps import square_on_walls, sweep_axes
 from core.world import World
 
 FloatArray = npt.NDArray[np.float64]
@@ -86,6 +87,8 @@ MAX_DOOR_WIDTH = 2.5
 MAX_SIDES = 8
 #: Nearest a fitted side may be and still go unechoed by the beams facing it, as a wall [m].
 OPEN_SIDE_RANGE = 1.5
+#: Most sides of a final fit set aside as seen through (furniture taken for a wall).
+MAX_SEE_THROUGH = 3
 #: Largest position correction taken from one ring firing against a rectangle [m].
 MAX_POSITION_FIX = 0.4
 
@@ -776,6 +779,46 @@ class Explorer:
             fit = replace(fit, x=seen.x, y=seen.y, theta=seen.theta)
         return Space.from_fit(space_id, fit)
 
+    def _fit_enclosing(
+        self, points: list[FloatArray], space_id: int, near: float, span_deg: float
+    ) -> Space | None:
+        """The space's rectangle, with no side the sonar saw through.
+
+        Furniture in a row (a bench, cupboards along a wall) echoes like a wall, and nearer
+        than the wall behind it, so a fit can take it for a side. Such a side is seen
+        through: beyond it, within its length, lie at least as many echoes as on it, and a
+        fair share of them on one line parallel to it (the real wall). A true wall has only
+        what its doors let through and the odd phantom behind it. The points of a side seen
+        through are set aside and the rectangle fitted again, at most
+        :data:`MAX_SEE_THROUGH` times.
+        """
+        pts = np.concatenate(points) if points else np.zeros((0, 2))
+        space = self._fit([pts], space_id, near=near, span_deg=span_deg)
+        for _ in range(MAX_SEE_THROUGH):
+            if space is None:
+                return None
+            local = space.local(pts)
+            drop = None
+            for k, wall in enumerate(WALLS):
+                axis = 0 if wall in ("left", "right") else 1
+                sign = 1.0 if wall in ("right", "top") else -1.0
+                half = space.half(wall)
+                along = np.abs(local[:, 1 - axis]) <= space.wall_length(wall) / 2
+                out = sign * local[:, axis] - half
+                beyond = out[along & (out > 0.3) & (out < 3.0)]
+                votes = space.wall_votes[k]
+                if len(beyond) < max(votes, 20):
+                    continue
+                peak = np.histogram(beyond, bins=np.arange(0.3, 3.05, 0.1))[0].max()
+                if peak >= 0.3 * votes:
+                    drop = along & (np.abs(out) <= 0.25)
+                    break
+            if drop is None:
+                return space
+            pts = pts[~drop]
+            space = self._fit([pts], space_id, near=near, span_deg=span_deg) or space
+        return space
+
     def _room_event(self, space: Space, final: bool) -> Event:
         return self._event(
             "room_fitted",
@@ -892,7 +935,13 @@ class Explorer:
         # Sweeps place a wall's echoes on an arc (each on its beam's axis, at the wall's
         # perpendicular range): their fits take a wider band, or the arc tilts the rectangle.
         wide = self.options.band + 1
-        space = self._open_sides(self._fit(points, space_id, near=parallel, band=wide))
+        near, span = parallel, 3.0
+        if near is None:
+            # No axes to share yet: the walls the sweep saw square on tell the orientation
+            # to a degree; the arcs of its points alone can tilt the rectangle by several.
+            near = self._sweep_axes()
+            span = 0.5
+        space = self._open_sides(self._fit(points, space_id, near=near, band=wide, span_deg=span))
         if space is not None and parallel is not None and self.options.pose_correction:
             # The sweep was taken from one spot: a rectangle turned off the shared axes is
             # the robot's heading error, seen at once. Turn the sweep and the heading back.
@@ -929,7 +978,7 @@ class Explorer:
         # loop's dense readings, which may turn it further than the sweeps' rectangle allowed.
         span = 3.0 if parallel is not None else 8.0
         openings = yield from self._follow_walls(space, points, space_id, reference, span)
-        space = self._fit(points, space_id, near=reference, span_deg=span) or space
+        space = self._fit_enclosing(points, space_id, reference, span) or space
 
         # Openings become passages, placed on the refitted rectangle, on the wall that was
         # being followed when the side sonar saw them.
@@ -998,6 +1047,17 @@ class Explorer:
                 self._queue.append(p.id)
             yield self._event("passage_found", {"passage": self._passage_dict(p.id)})
         return None
+
+    def _sweep_axes(self) -> float | None:
+        """The orientation of the walls the last sweep saw square on [rad], or None when
+        fewer than two of them agree (:func:`core.sweeps.sweep_axes`)."""
+        if self._last_sweep is None:
+            return None
+        ranges, pose = self._last_sweep
+        yaws = np.array([sp.yaw for sp in self.sweep])
+        half_beam = (self.sonar_model.fov or self.sweep[0].fov) / 2
+        axes = sweep_axes(square_on_walls(ranges, yaws, half_beam))
+        return None if axes is None else pose.theta + axes
 
     def _open_sides(self, space: Space | None) -> Space | None:
         """``space`` with the walls the last sweep looked through marked as not seen.

@@ -124,3 +124,19 @@ def test_the_map_is_placed_through_the_start_sweep(name: str) -> None:
         assert score.mean_centre_error is not None
         errors.append(score.mean_centre_error)
     assert statistics.median(errors) < 0.2, errors
+
+
+def test_furniture_in_a_row_is_not_taken_for_a_wall() -> None:
+    # In the cluttered lab (8 × 6 m) a table and a cupboard along y ≈ 4-5 echo like a wall
+    # nearer than the real one at y = 6: fitted to everything, the lab came out 3.75 m tall
+    # on seed 0 and the strip behind the furniture became a room of its own. The side seen
+    # through is set aside. Measured, seeds 0-2: both rooms matched, lab height error
+    # 0.00-0.05 m.
+    plan = builtin_plan("cluttered")
+    for seed in range(3):
+        explorer = Explorer.from_plan(plan, ExploreOptions(seed=seed))
+        explorer.run()
+        score = score_map(explorer.map_dict(), Truth.from_plan(plan))
+        assert score.room_recall == 1.0 and score.room_precision == 1.0, seed
+        lab = next(m for m in score.matched if m.truth_id == "lab")
+        assert lab.height_error < 0.4, (seed, lab)
