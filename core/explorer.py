@@ -787,8 +787,9 @@ class Explorer:
         Furniture in a row (a bench, cupboards along a wall) echoes like a wall, and nearer
         than the wall behind it, so a fit can take it for a side. Such a side is seen
         through: beyond it, within its length, lie at least as many echoes as on it, and a
-        fair share of them on one line parallel to it (the real wall). A true wall has only
-        what its doors let through and the odd phantom behind it. The points of a side seen
+        fair share of them on one line parallel to it (the real wall), and along it a gap
+        wider than any door with no echo on it. A true wall has echoes along its length
+        between doors, and behind it only what its doors let through. The points of a side seen
         through are set aside and the rectangle fitted again, at most
         :data:`MAX_SEE_THROUGH` times.
         """
@@ -810,13 +811,24 @@ class Explorer:
                 if len(beyond) < max(votes, 20):
                     continue
                 peak = np.histogram(beyond, bins=np.arange(0.3, 3.05, 0.1))[0].max()
-                if peak >= 0.3 * votes:
+                if peak < 0.3 * votes:
+                    continue
+                # ... and it is not a wall with doors: somewhere along it, no echo on it for
+                # more than a door's width.
+                length = space.wall_length(wall)
+                on = np.sort(local[along & (np.abs(out) <= 0.1), 1 - axis])
+                stops = np.concatenate([[-length / 2], on, [length / 2]])
+                if float(np.diff(stops).max()) > MAX_DOOR_WIDTH:
                     drop = along & (np.abs(out) <= 0.25)
                     break
             if drop is None:
                 return space
             pts = pts[~drop]
-            space = self._fit([pts], space_id, near=near, span_deg=span_deg) or space
+            wider = self._fit([pts], space_id, near=near, span_deg=span_deg)
+            # The wall behind is further out: a refit that does not grow is no better.
+            if wider is None or wider.width * wider.height < space.width * space.height + 0.3:
+                return space
+            space = wider
         return space
 
     def _room_event(self, space: Space, final: bool) -> Event:
