@@ -1,8 +1,10 @@
 """How well, and how fast, exploration maps the built-in floors.
 
-Run: ``.venv/bin/python benchmarks/bench_explore.py [--seeds N]``. Prints three tables:
+Run: ``.venv/bin/python benchmarks/bench_explore.py [--seeds N] [--first-seed S]``. Prints
+three tables:
 
-1. every built-in plan, anchors and pose correction on, N seeds (default 5): room and door
+1. every built-in plan, anchors and pose correction on, N seeds from S (default 5 from 0;
+   seeds the explorer was never tuned on, such as 10-19, tell how it generalises): room and door
    precision and recall, median room centre and size errors, final pose error, CPU time;
 2. the paper's Figures 5 and 6 as numbers, on the Figure 3 floor (``paper_floor``), 10 seeds:
    the map with neither anchors nor correction, anchors only (the paper's own simulation),
@@ -46,17 +48,22 @@ def mean(values: list[float | None]) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--seeds", type=int, default=5, help="seeds per plan (5)")
+    parser.add_argument("--first-seed", type=int, default=0, help="first seed of table 1 (0)")
     args = parser.parse_args()
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
     run("empty_room", 0)  # compile / load the cached machine code
 
-    print(f"1. Built-in plans, anchors and correction on, {args.seeds} seeds")
+    print(
+        f"1. Built-in plans, anchors and correction on, {args.seeds} seeds "
+        f"({seeds.start}-{seeds.stop - 1})"
+    )
     print(
         f"{'plan':16} {'roomP':>6} {'roomR':>6} {'doorP':>6} {'doorR':>6} {'centre':>7} "
         f"{'size':>6} {'pose':>6} {'cpu s':>6} {'events/s':>9}"
     )
     for name in sorted(builtin_plans()):
-        rows = [run(name, seed) for seed in range(args.seeds)]
+        rows = [run(name, seed) for seed in seeds]
         scores = [r[1] for r in rows]
         cpu = [r[2] for r in rows]
         events = [r[3] for r in rows]
