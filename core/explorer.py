@@ -786,12 +786,12 @@ class Explorer:
 
         Furniture in a row (a bench, cupboards along a wall) echoes like a wall, and nearer
         than the wall behind it, so a fit can take it for a side. Such a side is seen
-        through: beyond it, within its length, lie at least as many echoes as on it, and a
-        fair share of them on one line parallel to it (the real wall), and along it a gap
+        through: beyond it, within its length, lie at least as many echoes as on it, a fair
+        share of them on one line parallel to it (the real wall), and along it runs a gap
         wider than any door with no echo on it. A true wall has echoes along its length
-        between doors, and behind it only what its doors let through. The points of a side seen
-        through are set aside and the rectangle fitted again, at most
-        :data:`MAX_SEE_THROUGH` times.
+        between doors, and behind it only what its doors let through. The points of a side
+        seen through are set aside and the rectangle fitted again, at most
+        :data:`MAX_SEE_THROUGH` times; a refit that does not grow is not taken.
         """
         pts = np.concatenate(points) if points else np.zeros((0, 2))
         space = self._fit([pts], space_id, near=near, span_deg=span_deg)
@@ -803,9 +803,9 @@ class Explorer:
             for k, wall in enumerate(WALLS):
                 axis = 0 if wall in ("left", "right") else 1
                 sign = 1.0 if wall in ("right", "top") else -1.0
-                half = space.half(wall)
-                along = np.abs(local[:, 1 - axis]) <= space.wall_length(wall) / 2
-                out = sign * local[:, axis] - half
+                length = space.wall_length(wall)
+                along = np.abs(local[:, 1 - axis]) <= length / 2
+                out = sign * local[:, axis] - space.half(wall)
                 beyond = out[along & (out > 0.3) & (out < 3.0)]
                 votes = space.wall_votes[k]
                 if len(beyond) < max(votes, 20):
@@ -815,7 +815,6 @@ class Explorer:
                     continue
                 # ... and it is not a wall with doors: somewhere along it, no echo on it for
                 # more than a door's width.
-                length = space.wall_length(wall)
                 on = np.sort(local[along & (np.abs(out) <= 0.1), 1 - axis])
                 stops = np.concatenate([[-length / 2], on, [length / 2]])
                 if float(np.diff(stops).max()) > MAX_DOOR_WIDTH:
@@ -825,7 +824,6 @@ class Explorer:
                 return space
             pts = pts[~drop]
             wider = self._fit([pts], space_id, near=near, span_deg=span_deg)
-            # The wall behind is further out: a refit that does not grow is no better.
             if wider is None or wider.width * wider.height < space.width * space.height + 0.3:
                 return space
             space = wider
