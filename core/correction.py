@@ -23,6 +23,9 @@ from core.mapper import Space
 TOLERANCE = 0.35
 #: … plus this fraction of the expected range.
 TOLERANCE_FRAC = 0.10
+#: Two opposite readings whose sum is the space's size to within this [m] are trusted
+#: together, however far the estimate is off: no door or obstacle makes them add up.
+PAIR_TOLERANCE = 0.15
 
 
 def heading_error_from_residuals(
@@ -72,6 +75,9 @@ class Fix:
     pose: Pose2
     used_u: int  #: readings used along the space's u axis (0, 1 or 2)
     used_v: int  #: readings used along v
+    #: per axis (u, v): whether the fix rests on two opposite readings that add up to the
+    #: space's size, trusted however far they put the robot from the estimate
+    paired: tuple[bool, bool] = (False, False)
 
 
 def _trusted(measured: float | None, expected: float) -> bool:
@@ -102,15 +108,20 @@ def position_by_proportion(
     Fix
         Along each of the space's axes: with both opposite walls seen, the position that
         splits the space's size in the ratio of the two distances; with one, the distance to
-        it; with none, the estimate as it was.
+        it; with none, the estimate as it was. A reading counts when it is near what the
+        estimate expects, or when it and the opposite reading add up to the space's size
+        (:data:`PAIR_TOLERANCE`): then the estimate may be far off, as after a long leg
+        through a space whose rectangle is anchored apart from the last one's.
     """
     local = estimate.relative_to(space.pose)
     half = {0: space.width / 2, 1: space.height / 2}
     coord = [local.x, local.y]
     new = list(coord)
     used = [0, 0]
+    paired = [False, False]
     for axis in (0, 1):
         plus = minus = None
+        near_plus = near_minus = math.inf  # the nearest reading each way, trusted or not
         for angle, dist in beams:
             rel = wrap_angle(angle - space.theta - (math.pi / 2 if axis else 0.0))
             if abs(rel) < math.radians(20):
@@ -123,12 +134,19 @@ def position_by_proportion(
                 continue
             d = dist * math.cos(rel if sign > 0 else rel - math.copysign(math.pi, rel))
             expected = half[axis] - sign * coord[axis]
+            if sign > 0 and math.isfinite(d):
+                near_plus = min(near_plus, d)
+            elif math.isfinite(d):
+                near_minus = min(near_minus, d)
             if not _trusted(d, expected):
                 continue
             if sign > 0:
                 plus = d
             else:
                 minus = d
+        if abs(near_plus + near_minus - 2 * half[axis]) <= PAIR_TOLERANCE:
+            plus, minus = near_plus, near_minus
+            paired[axis] = True
         if plus is not None and minus is not None:
             new[axis] = -half[axis] + 2 * half[axis] * minus / (plus + minus)
             used[axis] = 2
@@ -139,4 +157,4 @@ def position_by_proportion(
             new[axis] = -half[axis] + minus
             used[axis] = 1
     pose = space.pose @ Pose2(new[0], new[1], local.theta)
-    return Fix(pose=pose, used_u=used[0], used_v=used[1])
+    return Fix(pose=pose, used_u=used[0], used_v=used[1], paired=(paired[0], paired[1]))

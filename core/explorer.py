@@ -91,6 +91,8 @@ OPEN_SIDE_RANGE = 1.5
 MAX_SEE_THROUGH = 3
 #: Largest position correction taken from one ring firing against a rectangle [m].
 MAX_POSITION_FIX = 0.4
+#: … and along an axis where two opposite walls confirm it [m]
+MAX_PAIRED_FIX = 1.0
 
 
 @dataclass(frozen=True)
@@ -855,9 +857,15 @@ class Explorer:
         fix = position_by_proportion(space, before, beams)
         if fix.used_u == 0 and fix.used_v == 0:
             return None
-        if before.distance_to(fix.pose) > MAX_POSITION_FIX:
-            return None  # a jump no odometry makes between fixes: readings of another wall
-        self.estimate = fix.pose
+        # A jump no odometry makes between fixes is readings of another wall, unless two
+        # opposite walls confirm it (the space's rectangle is anchored apart from the last).
+        local = before.relative_to(space.pose)
+        moved = fix.pose.relative_to(space.pose).xy - local.xy
+        limit = np.where(fix.paired, MAX_PAIRED_FIX, MAX_POSITION_FIX)
+        moved = np.where(np.abs(moved) <= limit, moved, 0.0)  # each axis on its own
+        if not moved.any():
+            return None
+        self.estimate = space.pose @ Pose2(local.x + moved[0], local.y + moved[1], local.theta)
         return self._correction_event(before, reason)
 
     def _correction_event(self, before: Pose2, reason: str) -> Event:
@@ -922,6 +930,10 @@ class Explorer:
                     u = nu * (space.width / 2 + 1.0) if nu else u
                     v = nv * (space.height / 2 + 1.0) if nv else v
             target = space.pose.apply(np.array([u, v]))
+            if self._beyond is not None:
+                door, normal = self._beyond
+                if float((target - door) @ normal) < margin:
+                    continue  # never back through the wall the robot came in by
             if self._segment_free(self.estimate.xy, target, clearance=0.15):
                 return np.asarray(target)
         return None

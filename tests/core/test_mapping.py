@@ -75,6 +75,26 @@ def test_position_by_proportion_recovers_the_pose() -> None:
     assert fix.used_u == 1 and fix.pose.distance_to(true) < 1e-9
 
 
+def test_two_opposite_walls_that_add_up_fix_a_pose_far_off() -> None:
+    # In a 2 m corridor an estimate 0.8 m off across it: each reading alone is too far from
+    # what the estimate expects, but together they span the corridor's width.
+    space = Space(0, 0.0, 0.0, 0.0, 12.0, 2.0)
+    true = space.pose @ Pose2(-2.0, -0.55, 0.0)
+    estimate = space.pose @ Pose2(-2.0, 0.25, 0.0)
+    beams = [(math.pi / 2, 1.0 + 0.55), (-math.pi / 2, 1.0 - 0.55), (0.0, None), (math.pi, None)]
+    fix = position_by_proportion(space, estimate, beams)
+    assert fix.paired == (False, True)
+    assert fix.used_v == 2
+    assert fix.pose.distance_to(true) == pytest.approx(0.0, abs=1e-9)
+    # One of them through a door (reading 1.5 m long): they no longer add up, and alone
+    # neither is near enough to be trusted.
+    beams[0] = (math.pi / 2, 1.0 + 0.55 + 1.5)
+    fix = position_by_proportion(space, estimate, beams)
+    assert fix.paired == (False, False)
+    assert fix.used_v == 0
+    assert fix.pose.distance_to(estimate) == pytest.approx(0.0, abs=1e-9)
+
+
 def test_anchoring_puts_the_passage_in_one_place() -> None:
     parent = Space(0, 0.0, 0.0, 0.0, 8.0, 2.0)
     door = place_passage(parent, 0, "top", 1.5, 0.9, True)
