@@ -26,10 +26,17 @@ TOLERANCE_FRAC = 0.10
 #: Two opposite readings whose sum is the space's size to within this [m] are trusted
 #: together, however far the estimate is off: no door or obstacle makes them add up.
 PAIR_TOLERANCE = 0.15
+#: Largest heading error [rad] a drift of the side range is taken to show.
+MAX_HEADING_ERROR = math.radians(15.0)
 
 
 def heading_error_from_residuals(
-    along: npt.ArrayLike, residuals: npt.ArrayLike, *, min_samples: int = 5, min_span: float = 0.8
+    along: npt.ArrayLike,
+    residuals: npt.ArrayLike,
+    *,
+    min_samples: int = 5,
+    min_span: float = 0.8,
+    max_error: float = MAX_HEADING_ERROR,
 ) -> float | None:
     """The heading error implied by a drift of the side range while driving along a wall.
 
@@ -45,6 +52,10 @@ def heading_error_from_residuals(
         Measured minus expected right-side range at each sample.
     min_samples, min_span
         Fewer samples, or a shorter stretch [m], give no estimate.
+    max_error
+        A larger error [rad] gives no estimate either: no odometry turns that far between
+        two stretches of wall, so the line the side sonar followed was not the wall (a row of
+        furniture set askew, a cupboard's end).
 
     Returns
     -------
@@ -65,7 +76,8 @@ def heading_error_from_residuals(
         keep = dev <= max(0.03, float(np.quantile(dev, 0.8)))
         if keep.sum() < min_samples:
             break
-    return float(math.asin(float(np.clip(slope, -0.5, 0.5))))
+    delta = math.asin(float(np.clip(slope, -0.5, 0.5)))
+    return None if abs(delta) > max_error else float(delta)
 
 
 @dataclass(frozen=True)

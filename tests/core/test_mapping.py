@@ -54,6 +54,15 @@ def test_heading_error_from_the_drift_of_the_side_range(delta_deg: float) -> Non
     assert heading_error_from_residuals(s[:3], residual[:3]) is None
 
 
+def test_a_drift_no_odometry_makes_gives_no_heading() -> None:
+    # The side range grows 0.4 m per metre driven: 23.6°, a line of furniture set askew.
+    s = np.linspace(0.0, 1.0, 11)
+    assert heading_error_from_residuals(s, 0.4 * s) is None
+    assert heading_error_from_residuals(s, 0.4 * s, max_error=math.radians(30)) == pytest.approx(
+        math.asin(0.4), abs=1e-9
+    )
+
+
 def test_position_by_proportion_recovers_the_pose() -> None:
     space = Space(0, 1.0, 2.0, 0.2, 6.0, 4.0)
     true = space.pose @ Pose2(1.2, -0.7, 0.0)  # aligned with the space's u axis
