@@ -920,20 +920,20 @@ class Explorer:
         margin = 0.7
         half_u = max(space.width / 2 - margin, 0.0)
         half_v = max(space.height / 2 - margin, 0.0)
+        unseen = [wall for k, wall in enumerate(WALLS) if not space.supported[k]]
+        if self._beyond is not None:
+            # The wall the robot came in by is known, if unseen: it is the last space's.
+            door, into = self._beyond
+            unseen = [w for w in unseen if float(space.normal(w) @ into) > -0.7]
         for _ in range(30):
             u, v = self._plan_rng.uniform(-1.0, 1.0, 2) * (half_u, half_v)
-            for k, wall in enumerate(WALLS):  # push toward a wall the fit did not see
-                if not space.supported[k]:
-                    nu, nv = {"right": (1, 0), "top": (0, 1), "left": (-1, 0), "bottom": (0, -1)}[
-                        wall
-                    ]
-                    u = nu * (space.width / 2 + 1.0) if nu else u
-                    v = nv * (space.height / 2 + 1.0) if nv else v
+            for wall in unseen:  # push toward a wall the fit did not see
+                nu, nv = {"right": (1, 0), "top": (0, 1), "left": (-1, 0), "bottom": (0, -1)}[wall]
+                u = nu * (space.width / 2 + 1.0) if nu else u
+                v = nv * (space.height / 2 + 1.0) if nv else v
             target = space.pose.apply(np.array([u, v]))
-            if self._beyond is not None:
-                door, normal = self._beyond
-                if float((target - door) @ normal) < margin:
-                    continue  # never back through the wall the robot came in by
+            if self._beyond is not None and float((target - door) @ into) < margin:
+                continue  # never back through the wall the robot came in by
             if self._segment_free(self.estimate.xy, target, clearance=0.15):
                 return np.asarray(target)
         return None

@@ -10,7 +10,8 @@ import pytest
 
 from core.events import EVENT_KINDS
 from core.explorer import ExploreOptions, Explorer
-from core.floorplan import builtin_plan, builtin_plans
+from core.floorplan import FloorPlan, builtin_plan, builtin_plans
+from core.mapper import Space
 from core.metrics import Truth, score_map
 
 
@@ -140,3 +141,33 @@ def test_furniture_in_a_row_is_not_taken_for_a_wall() -> None:
         assert score.room_recall == 1.0 and score.room_precision == 1.0, seed
         lab = next(m for m in score.matched if m.truth_id == "lab")
         assert lab.height_error < 0.4, (seed, lab)
+
+
+def test_a_scan_target_never_lies_back_through_the_entry_wall() -> None:
+    # Two rooms joined by a 2 m door in the wall y = 0; the robot has just come through it
+    # into the lower room (mapper frame = where it stands, 0.6 m below the door). The top
+    # wall is not yet seen, so scan targets are pushed toward it, and through a door that
+    # wide a straight leg to most of them would be free: none may lie on the door's far side.
+    plan = FloorPlan.from_dict(
+        {
+            "format": "roomgraph.floorplan/1",
+            "name": "two rooms, a wide door",
+            "rooms": [
+                {"id": "upper", "x": 0.0, "y": 2.5, "width": 6.0, "height": 5.0, "theta": 0.0},
+                {"id": "lower", "x": 0.0, "y": -2.55, "width": 6.0, "height": 5.0, "theta": 0.0},
+            ],
+            "doors": [
+                {"id": "d", "between": ["upper", "lower"], "x": 0.0, "y": -0.025, "width": 2.0}
+            ],
+            "obstacles": [],
+            "start": {"x": 0.0, "y": -0.65, "theta": 0.0},
+        }
+    )
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=0))
+    lower = Space(0, 0.0, -1.9, 0.0, 6.0, 5.0, supported=(True, False, True, True))
+    door, into_lower = np.array([0.0, 0.6]), np.array([0.0, -1.0])
+    explorer._beyond = (door, into_lower)
+    targets = [explorer._scan_target(lower) for _ in range(40)]
+    assert all(t is not None for t in targets)
+    depth = np.array([float((t - door) @ into_lower) for t in targets if t is not None])
+    assert depth.min() >= 0.7  # at least the scan margin inside the room
