@@ -10,7 +10,10 @@ robot is in: the heading from the drift of a side range along a wall (wall follo
 straight leg beside a wall), the position by proportion from one ring firing (a fix that would
 jump more than :data:`MAX_POSITION_FIX` is refused), along a wall at a mapped door found again
 with the side sonar, and, with anchors, the heading from a new space's first rectangle, whose
-axes the paper's floors share with the first space's.
+axes the paper's floors share with the first space's. With anchors (pose correction on or
+off), a space's final rectangle is turned onto those axes, and the robot's pose with it: left
+a degree or two off, the doors placed along a long wall were off by tenths of a metre, and so
+was every room behind them.
 
 What the robot knows and what the simulator knows are kept apart: the mapper sees only
 odometry and sonar ranges; the true pose (``world``) is used to simulate them, to keep the
@@ -1001,6 +1004,10 @@ class Explorer:
         span = 3.0 if parallel is not None else 8.0
         openings = yield from self._follow_walls(space, points, space_id, reference, span)
         space = self._fit_enclosing(points, space_id, reference, span) or space
+        if parallel is not None:
+            # Fitted off the shared axes, the whole space is turned by the robot's heading
+            # error, which the wall following kept (it corrects against this rectangle).
+            space, openings = yield from self._turn_to_axes(space, parallel, openings)
 
         # Openings become passages, placed on the refitted rectangle, on the wall that was
         # being followed when the side sonar saw them.
@@ -1176,6 +1183,29 @@ class Explorer:
         self.estimate = Pose2(before.x, before.y, before.theta - delta)
         yield self._correction_event(before, "heading from parallel walls")
         return True
+
+    def _turn_to_axes(
+        self, space: Space, parallel: float, openings: list[Opening]
+    ) -> Generator[Event, None, tuple[Space, list[Opening]]]:
+        """Turn a space's final rectangle onto the shared axes ``parallel`` [rad] (modulo a
+        quarter turn), and with it, about the rectangle's centre, the openings seen in it and
+        the robot's pose: the anchored map's spaces are parallel, and what the robot believes
+        of where it stands in this space turns with the space.
+
+        Returns (as the generator's value) the turned space and openings."""
+        rel = wrap_angle(space.theta - parallel)
+        delta = rel - round(rel / (math.pi / 2)) * (math.pi / 2)
+        if abs(delta) < 1e-9:
+            return space, openings
+        about = np.array([space.x, space.y])
+        c, s = math.cos(-delta), math.sin(-delta)
+        turn = np.array([[c, -s], [s, c]])
+        before = self.estimate
+        xy = turn @ (before.xy - about) + about
+        self.estimate = Pose2(float(xy[0]), float(xy[1]), before.theta - delta)
+        turned = [(w, turn @ (o - about) + about, width) for w, o, width in openings]
+        yield self._correction_event(before, "space turned onto the shared axes")
+        return replace(space, theta=space.theta - delta), turned
 
     def _passage_dict(self, passage_id: int) -> dict[str, Any]:
         p = self.map.passage(passage_id)

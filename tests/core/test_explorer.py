@@ -171,3 +171,24 @@ def test_a_scan_target_never_lies_back_through_the_entry_wall() -> None:
     assert all(t is not None for t in targets)
     depth = np.array([float((t - door) @ into_lower) for t in targets if t is not None])
     assert depth.min() >= 0.7  # at least the scan margin inside the room
+
+
+def test_every_anchored_space_shares_the_first_spaces_axes() -> None:
+    # A space's rectangle fitted a degree or two off the shared axes is the robot's heading
+    # error, which wall following then keeps: the space, what was seen in it and the robot's
+    # belief are turned back together. Left turned, the doors placed on a 12 m corridor
+    # were 0.15-0.45 m off along it (large_floor seed 0), and so was every room behind them.
+    plan = builtin_plan("paper_floor")
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=0))
+    turns = []
+    for event in iter(explorer.step, None):
+        reason = event.data.get("reason") if event.kind == "pose_corrected" else None
+        if reason == "space turned onto the shared axes":
+            turns.append(event.data["after"]["theta"] - event.data["before"]["theta"])
+    m = explorer.map_dict()
+    assert len(m["rooms"]) == 7
+    for room in m["rooms"]:
+        assert abs(room["theta"]) < 1e-9, room  # the map's axes are the first space's
+    assert any(abs(t) > np.radians(0.4) for t in turns)  # some space was turned back
+    score = score_map(m, Truth.from_plan(plan))
+    assert score.median_centre_error is not None and score.median_centre_error < 0.2
