@@ -1420,15 +1420,21 @@ class Explorer:
         yield from self._turn(wrap_angle(heading - self.estimate.theta))
 
     def _detour(self, space: Space, heading: float) -> Generator[Event, None, bool]:
-        """Go around an obstacle on the follow line: step inward, pass it, come back."""
+        """Go around an obstacle on the follow line: step inward, pass it, come back.
+
+        Never out of ``space``: what blocks the line at the space's end is its wall, and a
+        way around it there would lead through a door beside it into the next space."""
         normal_in = np.array([-math.sin(heading), math.cos(heading)])  # to the left
         forward = np.array([math.cos(heading), math.sin(heading)])
         here = self.estimate.xy
+        margin = self.options.robot_radius
         for inset in (0.6, 1.0, 1.5):
             for length in (1.0, 1.5, 2.5):
                 a = here + normal_in * inset
                 b = a + forward * length
                 c = here + forward * length
+                if not (space.contains(b, margin) and space.contains(c, margin)):
+                    continue
                 if all(self._segment_free(p, q, 0.05) for p, q in ((here, a), (a, b), (b, c))):
                     for waypoint in (a, b, c):
                         yield from self._go_straight(waypoint)

@@ -192,3 +192,56 @@ def test_every_anchored_space_shares_the_first_spaces_axes() -> None:
     assert any(abs(t) > np.radians(0.4) for t in turns)  # some space was turned back
     score = score_map(m, Truth.from_plan(plan))
     assert score.median_centre_error is not None and score.median_centre_error < 0.2
+
+
+def _two_rooms_side_by_side(obstacles: list[dict[str, float]]) -> FloorPlan:
+    # West (8 × 2 m) and east rooms joined by a 0.9 m door in the wall x = 8, at y = 1;
+    # the robot follows the west room's bottom wall eastward, 0.4 m from it.
+    return FloorPlan.from_dict(
+        {
+            "format": "roomgraph.floorplan/1",
+            "name": "two rooms side by side",
+            "rooms": [
+                {"id": "west", "x": 4.0, "y": 1.0, "width": 8.0, "height": 2.0, "theta": 0.0},
+                {"id": "east", "x": 10.05, "y": 1.0, "width": 4.0, "height": 2.0, "theta": 0.0},
+            ],
+            "doors": [{"id": "d", "between": ["west", "east"], "x": 8.05, "y": 1.0, "width": 0.9}],
+            "obstacles": obstacles,
+            "start": {"x": 7.4, "y": 0.4, "theta": 0.0},
+        }
+    )
+
+
+def _detour_from_start(plan: FloorPlan) -> tuple[bool, float]:
+    """Run the detour from the plan's start along +x in the west room: (done, true x)."""
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=0))
+    start = plan.start
+    west = Space(0, 4.0 - start.x, 1.0 - start.y, 0.0, 8.0, 2.0)  # mapper frame: the start's
+    steps = explorer._detour(west, 0.0)
+    while True:
+        try:
+            next(steps)
+        except StopIteration as stop:
+            return bool(stop.value), explorer.state.true.x
+
+
+def test_a_detour_at_the_end_of_a_space_does_not_go_through_the_door_beside_it() -> None:
+    # Blocked by the end wall 0.6 m ahead with the front sonar looking through the door,
+    # the way around "the obstacle" (0.6 m inward, 1 m on, back) leads through that door:
+    # on large_floor seed 3 it took the robot out of a corridor into the space it came from,
+    # which it then took for the corridor, and the exploration stalled there.
+    done, x = _detour_from_start(_two_rooms_side_by_side([]))
+    assert not done and x < 8.0 - 0.25
+
+
+def test_a_detour_goes_around_an_obstacle_inside_the_space() -> None:
+    # The same robot 3 m before the end wall, a box on its line: it goes around it.
+    plan = FloorPlan.from_dict(
+        {
+            **_two_rooms_side_by_side([]).to_dict(),
+            "obstacles": [{"x": 5.0, "y": 0.3, "width": 0.4, "height": 0.6, "theta": 0.0}],
+            "start": {"x": 4.4, "y": 0.4, "theta": 0.0},
+        }
+    )
+    done, x = _detour_from_start(plan)
+    assert done and 5.2 < x < 8.0 - 0.25
