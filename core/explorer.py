@@ -86,6 +86,9 @@ def constant_depth_runs(ranges: FloatArray, tol: float = 0.02, min_run: int = 3)
 FRONT, FRONT_LEFT, LEFT, REAR, RIGHT, FRONT_RIGHT = range(6)
 #: Openings wider than this are a wall out of sight, not a door [m].
 MAX_DOOR_WIDTH = 2.5
+#: A side reading this much longer than the follow distance is open: through a door in a
+#: thick wall the beam's edge still catches the jamb's far end, a wall's thickness longer [m].
+OPEN_MARGIN = 0.3
 #: Most sides one wall-following loop drives (four make a loop of a well-fitted rectangle).
 MAX_SIDES = 8
 #: Nearest a fitted side may be and still go unechoed by the beams facing it, as a wall [m].
@@ -1120,18 +1123,31 @@ class Explorer:
         """Where the first sweep, taken at the start, puts the start against ``space``.
 
         Drift while the first space is explored moves its rectangle against the start; the
-        sweep fired at the start, before any motion, tells where the start really was. Each
-        run of constant depth in it (three readings or more) is a wall seen square on, at its
-        perpendicular range whatever the bearing's error; matched by bearing to a wall the
-        fit saw, it fixes the start's distance from that wall. The position is solved by
-        least squares along the directions the matched walls constrain (a corridor's side
-        walls fix only the cross position); it is never moved more than a metre.
+        sweep fired at the start, before any motion, tells where the start really was (see
+        :meth:`_sweep_shift`); it is never moved more than a metre.
         """
         ranges = self._first_sweep
         if ranges is None or not self.options.pose_correction:
             return Pose2.identity()
+        shift = self._sweep_shift(space, ranges, Pose2.identity(), tolerance=0.5)
+        if shift is None:
+            return Pose2.identity()
+        return Pose2(float(shift[0]), float(shift[1]), 0.0)
+
+    def _sweep_shift(
+        self, space: Space, ranges: FloatArray, pose: Pose2, tolerance: float
+    ) -> FloatArray | None:
+        """How far the sweep ``ranges``, fired at ``pose``, says ``pose`` is off in ``space``.
+
+        Each run of constant depth in the sweep (three readings or more) is a wall seen
+        square on, at its perpendicular range whatever the heading's error; matched by
+        bearing to a wall the fit saw, within ``tolerance`` [m] of where the pose puts it, it
+        fixes the distance from that wall. The shift is solved by least squares along the
+        directions the matched walls constrain (a corridor's side walls fix only the cross
+        position). None when no wall matched or the shift exceeds a metre.
+        """
         specs = self.sweep
-        yaws = np.array([sp.yaw for sp in specs])
+        yaws = np.array([sp.yaw for sp in specs]) + pose.theta
         reach = np.array([sp.x * math.cos(sp.yaw) + sp.y * math.sin(sp.yaw) for sp in specs])
         normals = [space.normal(w) for w in WALLS]
         rows: list[FloatArray] = []
@@ -1146,12 +1162,13 @@ class Explorer:
                 if not space.supported[k] or gap > 0.3:
                     continue
                 line = space.half(wall) + float(centre @ n)  # the wall: p·n = line
-                if abs(line - dist) > 0.5:
+                off = line - dist - float(pose.xy @ n)
+                if abs(off) > tolerance:
                     continue  # another wall along that bearing (through a door)
                 rows.append(n)
-                rhs.append(line - dist)
+                rhs.append(off)
         if not rows:
-            return Pose2.identity()
+            return None
         a = np.array(rows)
         b = np.array(rhs)
         values, vectors = np.linalg.eigh(a.T @ a)
@@ -1160,8 +1177,22 @@ class Explorer:
             if value >= 1.0:  # a direction at least one wall seen square on constrains
                 shift += vector * float(vector @ (a.T @ b)) / value
         if float(np.hypot(*shift)) > 1.0:
-            return Pose2.identity()
-        return Pose2(float(shift[0]), float(shift[1]), 0.0)
+            return None
+        return shift
+
+    def _relocalise(self, space: Space) -> Generator[Event, None, bool]:
+        """Fix the position in ``space`` from a sweep, however far off within a metre.
+
+        Returns (as the generator's value) whether the position was moved."""
+        ranges, event = self._fire(self.sweep, "sweep")
+        yield event
+        shift = self._sweep_shift(space, ranges, self.estimate, tolerance=1.0)
+        if shift is None or float(np.hypot(*shift)) < 0.05:
+            return False
+        before = self.estimate
+        self.estimate = Pose2(before.x + float(shift[0]), before.y + float(shift[1]), before.theta)
+        yield self._correction_event(before, "sweep after a failed passage")
+        return True
 
     def _square_up(
         self, space: Space, parallel: float, points: list[FloatArray]
@@ -1383,7 +1414,9 @@ class Explorer:
             * target
             * math.tan(self.sonar_model.fov / 2 if self.sonar_model.fov else right.fov / 2)
         )
-        for o in find_openings(s[idx], np.asarray(ranges)[idx], np.full(len(idx), target)):
+        for o in find_openings(
+            s[idx], np.asarray(ranges)[idx], np.full(len(idx), target), margin=OPEN_MARGIN
+        ):
             # The beam sees the jambs before and after the opening: widen by its footprint.
             start = positions[idx[np.argmin(np.abs(s[idx] - o.start))]]
             end = positions[idx[np.argmin(np.abs(s[idx] - o.end))]]
@@ -1455,8 +1488,13 @@ class Explorer:
 
     # ---- between spaces ---------------------------------------------------------------------
 
-    def _traverse(self, passage: Passage, forward: bool) -> Generator[Event, None, bool]:
+    def _traverse(
+        self, passage: Passage, forward: bool, relocalise: bool = True
+    ) -> Generator[Event, None, bool]:
         """Go through ``passage`` from its origin side (``forward``) or its other side.
+
+        When every try fails, the robot may be farther off than the door's width: with pose
+        correction (and ``relocalise``), a sweep fixes its position and it tries once more.
 
         Returns (as the generator's value) whether the robot came out on the other side.
         """
@@ -1501,6 +1539,10 @@ class Explorer:
             if not self.state.collided:
                 return True
             yield from self._drive(-0.4, sense=False)
+        if relocalise and self.options.pose_correction:
+            moved = yield from self._relocalise(here_space)
+            if moved:
+                return (yield from self._traverse(passage, forward, relocalise=False))
         return False
 
     def _locate_door(
@@ -1570,7 +1612,9 @@ class Explorer:
             before = self.estimate
             self.estimate = Pose2(before.x, before.y, before.theta + delta)
             yield self._correction_event(before, "heading from wall")
-        found = find_openings(np.array(coords), np.array(ranges), np.full(len(coords), target))
+        found = find_openings(
+            np.array(coords), np.array(ranges), np.full(len(coords), target), margin=OPEN_MARGIN
+        )
         found = [o for o in found if abs(o.width - width) < 0.5]
         if not found:
             return None

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import statistics
+from typing import Any
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ import pytest
 from core.events import EVENT_KINDS
 from core.explorer import ExploreOptions, Explorer
 from core.floorplan import FloorPlan, builtin_plan, builtin_plans
+from core.geometry import Pose2
 from core.mapper import Space
 from core.metrics import Truth, score_map
 
@@ -212,17 +214,22 @@ def _two_rooms_side_by_side(obstacles: list[dict[str, float]]) -> FloorPlan:
     )
 
 
+def _run_generator(steps: Any) -> Any:
+    """Drive a generator of events to its end; its return value."""
+    while True:
+        try:
+            next(steps)
+        except StopIteration as stop:
+            return stop.value
+
+
 def _detour_from_start(plan: FloorPlan) -> tuple[bool, float]:
     """Run the detour from the plan's start along +x in the west room: (done, true x)."""
     explorer = Explorer.from_plan(plan, ExploreOptions(seed=0))
     start = plan.start
     west = Space(0, 4.0 - start.x, 1.0 - start.y, 0.0, 8.0, 2.0)  # mapper frame: the start's
-    steps = explorer._detour(west, 0.0)
-    while True:
-        try:
-            next(steps)
-        except StopIteration as stop:
-            return bool(stop.value), explorer.state.true.x
+    done = _run_generator(explorer._detour(west, 0.0))
+    return bool(done), explorer.state.true.x
 
 
 def test_a_detour_at_the_end_of_a_space_does_not_go_through_the_door_beside_it() -> None:
@@ -245,3 +252,29 @@ def test_a_detour_goes_around_an_obstacle_inside_the_space() -> None:
     )
     done, x = _detour_from_start(plan)
     assert done and 5.2 < x < 8.0 - 0.25
+
+
+def test_a_sweep_puts_back_a_robot_lost_by_most_of_a_metre() -> None:
+    # After every try at a door failed, the robot sweeps and matches the walls it sees square
+    # on to its space's rectangle. A 6 × 4 m room, the robot really at the start (the mapper
+    # frame's origin) but believing itself 0.6 m east, 0.5 m south and 3° off.
+    plan = FloorPlan.from_dict(
+        {
+            "format": "roomgraph.floorplan/1",
+            "name": "one room",
+            "rooms": [{"id": "r", "x": 3.0, "y": 2.0, "width": 6.0, "height": 4.0, "theta": 0.0}],
+            "doors": [],
+            "obstacles": [],
+            "start": {"x": 2.0, "y": 1.5, "theta": 0.0},
+        }
+    )
+    room = Space(0, 1.0, 0.5, 0.0, 6.0, 4.0)  # in the mapper frame
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=0))
+    explorer.estimate = Pose2(0.6, -0.5, np.radians(3.0))
+    assert _run_generator(explorer._relocalise(room)) is True
+    assert np.hypot(explorer.estimate.x, explorer.estimate.y) < 0.06
+    assert explorer.estimate.theta == pytest.approx(np.radians(3.0))  # the sweep fixes no heading
+    # More than a metre off, the walls seen are not taken for the room's: nothing moves.
+    explorer.estimate = Pose2(1.6, 0.0, 0.0)
+    assert _run_generator(explorer._relocalise(room)) is False
+    assert explorer.estimate.x == 1.6

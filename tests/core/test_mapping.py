@@ -9,6 +9,7 @@ import pytest
 
 from core.correction import heading_error_from_residuals, position_by_proportion
 from core.doors import find_openings
+from core.explorer import OPEN_MARGIN
 from core.geometry import Pose2
 from core.mapper import HybridMap, Passage, Space, anchor_delta, place_passage
 
@@ -34,6 +35,21 @@ def test_a_missed_echo_is_not_a_door_and_a_stray_jamb_echo_does_not_split_one() 
     openings = find_openings(s, r, e)
     assert len(openings) == 1
     assert openings[0].width == pytest.approx(0.9, abs=0.01)
+
+
+def test_a_door_in_a_thick_wall_is_an_opening_at_the_explorers_margin() -> None:
+    # Side readings every 0.1 m along the top wall of office_d's start room (seed 0), 0.4 m
+    # from it: the beam's edge catches the far end of the door's jambs, 0.4 m deeper (the
+    # wall's thickness), on either side of four readings with no echo. At a 0.5 m margin
+    # those are closed and the opening is 0.4 m: too short, and the door was never found.
+    inf = np.inf
+    r = np.array([0.4] * 4 + [0.8, inf, inf, inf, inf, 0.8, 0.8] + [0.4] * 6)
+    s = np.arange(len(r)) * 0.1
+    e = np.full(len(r), 0.4)
+    assert find_openings(s, r, e, margin=0.5) == []
+    (opening,) = find_openings(s, r, e, margin=OPEN_MARGIN)
+    assert opening.width == pytest.approx(0.7, abs=0.01)
+    assert opening.centre == pytest.approx(0.7, abs=0.01)
 
 
 def test_find_openings_rejects_bad_arrays() -> None:
