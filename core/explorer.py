@@ -84,11 +84,14 @@ def constant_depth_runs(ranges: FloatArray, tol: float = 0.02, min_run: int = 3)
 
 # Ring indices of the default six-sonar ring (core.sonar.six_sonar_ring).
 FRONT, FRONT_LEFT, LEFT, REAR, RIGHT, FRONT_RIGHT = range(6)
-#: Openings wider than this are a wall out of sight, not a door [m].
+#: Openings wider than this are no door: a wall out of sight, or an open side into more of
+#: the space (see :data:`MAX_OPEN_WIDTH`) [m].
 MAX_DOOR_WIDTH = 2.5
 #: A side reading this much longer than the follow distance is open: through a door in a
 #: thick wall the beam's edge still catches the jamb's far end, a wall's thickness longer [m].
 OPEN_MARGIN = 0.3
+#: Widest open side taken for a passage into the rest of a space that is no rectangle [m].
+MAX_OPEN_WIDTH = 5.0
 #: Most sides one wall-following loop drives (four make a loop of a well-fitted rectangle).
 MAX_SIDES = 8
 #: Nearest a fitted side may be and still go unechoed by the beams facing it, as a wall [m].
@@ -1421,7 +1424,12 @@ class Explorer:
             start = positions[idx[np.argmin(np.abs(s[idx] - o.start))]]
             end = positions[idx[np.argmin(np.abs(s[idx] - o.end))]]
             if o.width > MAX_DOOR_WIDTH:
-                continue  # no door is that wide: the wall was simply not there
+                # Wider than any door: an open side into more of the space (an L-shaped
+                # room, a corridor's branch) when the wall was seen on both sides of it;
+                # from one end of the side on, the wall was simply not there.
+                bounded = o.start > s[idx][0] + 0.15 and o.end < s[idx][-1] - 0.15
+                if not (bounded and o.width <= MAX_OPEN_WIDTH):
+                    continue
             out.append((start, end, o.width + beam))
         return out
 
