@@ -13,7 +13,8 @@ with the side sonar, and, with anchors, the heading from a new space's first rec
 axes the paper's floors share with the first space's. With anchors (pose correction on or
 off), a space's final rectangle is turned onto those axes, and the robot's pose with it: left
 a degree or two off, the doors placed along a long wall were off by tenths of a metre, and so
-was every room behind them.
+was every room behind them. With pose correction, the odometry's distance scale is learned
+from the position fixes (:meth:`Explorer._learn_scale`) and every later distance scaled by it.
 
 What the robot knows and what the simulator knows are kept apart: the mapper sees only
 odometry and sonar ranges; the true pose (``world``) is used to simulate them, to keep the
@@ -102,6 +103,10 @@ MAX_SEE_THROUGH = 3
 MAX_POSITION_FIX = 0.4
 #: … and along an axis where two opposite walls confirm it [m]
 MAX_PAIRED_FIX = 1.0
+#: Weight of the prior (gain 1) in the least squares of the odometry's distance scale [m²],
+#: and the most the learned scale may differ from 1 (a Pioneer's wheels are a few % off).
+SCALE_PRIOR = 20.0
+MAX_SCALE_ERROR = 0.05
 
 
 @dataclass(frozen=True)
@@ -290,6 +295,13 @@ class Explorer:
         self.sweep: tuple[SonarSpec, ...] = rotating_sonar(2.0, max_range=opts.max_range)
         self.sonar_model = opts.sonar_model()
         self.estimate = Pose2.identity()  # the mapper's belief, in its own frame
+        # The odometry's distance scale, learned from the position fixes (see _learn_scale):
+        # the gain on its translations, the travel since the last fix (scaled and raw,
+        # mapper frame) and the least-squares sums, a prior of gain 1 in them.
+        self._odometry_gain = 1.0
+        self._travel = np.zeros(2)
+        self._travel_raw = np.zeros(2)
+        self._gain_sums = [SCALE_PRIOR, SCALE_PRIOR]
         self.map = HybridMap()
         self.phase = "start"
         self.current: int | None = None
@@ -464,6 +476,7 @@ class Explorer:
             },
             "stats": {
                 "first_space_error": self.first_space_error(),
+                "odometry_gain": self._odometry_gain,
                 "events": self.seq,
                 "distance": self.state.travelled,
                 "done": self.done,
@@ -552,6 +565,13 @@ class Explorer:
 
     def _apply_odometry(self, before: RobotState) -> None:
         delta = before.odom.inverse() @ self.state.odom
+        raw = np.array([delta.x, delta.y])
+        if self.options.pose_correction:
+            delta = Pose2(delta.x * self._odometry_gain, delta.y * self._odometry_gain, delta.theta)
+        c, s = math.cos(self.estimate.theta), math.sin(self.estimate.theta)
+        turn = np.array([[c, -s], [s, c]])
+        self._travel += turn @ np.array([delta.x, delta.y])
+        self._travel_raw += turn @ raw
         self.estimate = self.estimate @ delta
         if self.state.collided:
             self.counters["collisions"] += 1
@@ -875,7 +895,33 @@ class Explorer:
         if not moved.any():
             return None
         self.estimate = space.pose @ Pose2(local.x + moved[0], local.y + moved[1], local.theta)
+        self._learn_scale(space, moved, (fix.used_u > 0, fix.used_v > 0))
         return self._correction_event(before, reason)
+
+    def _learn_scale(self, space: Space, moved: FloatArray, used: tuple[bool, bool]) -> None:
+        """Learn the odometry's distance scale from a position fix along ``space``'s axes.
+
+        Along each axis the fix measured, the travel odometry gave since the last fix there
+        plus the fix is the true travel: the gain on odometry's distances is their ratio,
+        by least squares over every fix (wheels a little off their nominal radius read every
+        distance a few per cent long or short, and the errors pile up along a corridor).
+        """
+        axes = (space.tangent("bottom"), space.tangent("right"))
+        for k in range(2):
+            if not used[k]:
+                continue
+            axis = axes[k]
+            scaled, raw = float(self._travel @ axis), float(self._travel_raw @ axis)
+            true = scaled + float(moved[k])
+            # A fix off by more than any wheel's error is a reading of something else.
+            plausible = abs(true - raw) <= MAX_SCALE_ERROR * abs(raw) + 0.05
+            if abs(raw) >= 0.3 and moved[k] != 0.0 and plausible:
+                self._gain_sums[0] += true * raw
+                self._gain_sums[1] += raw * raw
+            self._travel -= axis * scaled
+            self._travel_raw -= axis * raw
+        gain = self._gain_sums[0] / self._gain_sums[1]
+        self._odometry_gain = min(1.0 + MAX_SCALE_ERROR, max(1.0 - MAX_SCALE_ERROR, gain))
 
     def _correction_event(self, before: Pose2, reason: str) -> Event:
         self.counters["corrections"] += 1
