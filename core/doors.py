@@ -40,6 +40,7 @@ def find_openings(
     margin: float = 0.5,
     min_width: float = 0.45,
     max_gap: int = 1,
+    core_margin: float | None = None,
 ) -> list[Opening]:
     """Openings in a wall from side readings taken while driving along it.
 
@@ -58,6 +59,10 @@ def find_openings(
     max_gap : int
         Runs separated by at most this many closed samples are merged (a stray echo from a
         door jamb inside an opening).
+    core_margin : float, m, optional
+        When given, a run is an opening only if some reading in it is this much longer than
+        expected, or has no echo: ``margin`` then only widens a clear opening to its edges,
+        and a wall the robot drifts away from (ranges rising slowly past ``margin``) is none.
 
     Returns
     -------
@@ -98,7 +103,10 @@ def find_openings(
         i = j + 1
     spacing = float(np.median(np.diff(s)))
     out = []
+    clear = ~np.isfinite(r) | (r > e + (margin if core_margin is None else core_margin))
     for i, j in runs:
+        if not clear[i : j + 1].any():
+            continue
         start = s[i] - spacing / 2
         end = s[j] + spacing / 2
         if end - start >= min_width:

@@ -91,6 +91,9 @@ MAX_DOOR_WIDTH = 2.5
 #: A side reading this much longer than the follow distance is open: through a door in a
 #: thick wall the beam's edge still catches the jamb's far end, a wall's thickness longer [m].
 OPEN_MARGIN = 0.3
+#: … but only around readings this much longer, or with no echo: ranges rising slowly past
+#: OPEN_MARGIN are the robot drifting off a wall, not a door [m].
+CLEAR_MARGIN = 0.5
 #: Widest open side taken for a passage into the rest of a space that is no rectangle [m].
 MAX_OPEN_WIDTH = 5.0
 #: Most sides one wall-following loop drives (four make a loop of a well-fitted rectangle).
@@ -1464,7 +1467,11 @@ class Explorer:
             * math.tan(self.sonar_model.fov / 2 if self.sonar_model.fov else right.fov / 2)
         )
         for o in find_openings(
-            s[idx], np.asarray(ranges)[idx], np.full(len(idx), target), margin=OPEN_MARGIN
+            s[idx],
+            np.asarray(ranges)[idx],
+            np.full(len(idx), target),
+            margin=OPEN_MARGIN,
+            core_margin=CLEAR_MARGIN,
         ):
             # The beam sees the jambs before and after the opening: widen by its footprint.
             start = positions[idx[np.argmin(np.abs(s[idx] - o.start))]]
@@ -1667,7 +1674,11 @@ class Explorer:
             self.estimate = Pose2(before.x, before.y, before.theta + delta)
             yield self._correction_event(before, "heading from wall")
         found = find_openings(
-            np.array(coords), np.array(ranges), np.full(len(coords), target), margin=OPEN_MARGIN
+            np.array(coords),
+            np.array(ranges),
+            np.full(len(coords), target),
+            margin=OPEN_MARGIN,
+            core_margin=CLEAR_MARGIN,
         )
         found = [o for o in found if abs(o.width - width) < 0.5]
         if not found:

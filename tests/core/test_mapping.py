@@ -9,7 +9,7 @@ import pytest
 
 from core.correction import heading_error_from_residuals, position_by_proportion
 from core.doors import find_openings
-from core.explorer import OPEN_MARGIN
+from core.explorer import CLEAR_MARGIN, OPEN_MARGIN
 from core.geometry import Pose2
 from core.mapper import HybridMap, Passage, Space, anchor_delta, place_passage
 
@@ -47,9 +47,21 @@ def test_a_door_in_a_thick_wall_is_an_opening_at_the_explorers_margin() -> None:
     s = np.arange(len(r)) * 0.1
     e = np.full(len(r), 0.4)
     assert find_openings(s, r, e, margin=0.5) == []
-    (opening,) = find_openings(s, r, e, margin=OPEN_MARGIN)
+    (opening,) = find_openings(s, r, e, margin=OPEN_MARGIN, core_margin=CLEAR_MARGIN)
     assert opening.width == pytest.approx(0.7, abs=0.01)
     assert opening.centre == pytest.approx(0.7, abs=0.01)
+
+
+def test_a_wall_the_robot_drifts_away_from_is_no_opening() -> None:
+    # empty_room seed 11: a side begun 0.4 m off the wall, the range falling back from 0.8
+    # to the follow distance. Past OPEN_MARGIN for six readings, but never clearly open:
+    # with the clear margin it is no door (it was one, and the robot tried to drive
+    # through the wall there).
+    r = np.array([0.84, 0.82, 0.8, 0.78, 0.76, 0.73, 0.68, 0.6, 0.52, 0.45, 0.4, 0.4, 0.4])
+    s = np.arange(len(r)) * 0.1
+    e = np.full(len(r), 0.4)
+    assert len(find_openings(s, r, e, margin=OPEN_MARGIN)) == 1
+    assert find_openings(s, r, e, margin=OPEN_MARGIN, core_margin=CLEAR_MARGIN) == []
 
 
 def test_find_openings_rejects_bad_arrays() -> None:
