@@ -224,6 +224,13 @@ class _Trajectory:
     estimate: list[tuple[float, float, float]] = field(default_factory=list)
 
 
+def _off_axes(theta: float, axes: float) -> float:
+    """How far the orientation ``theta`` is turned off the axes ``axes``, modulo a quarter
+    turn, in (−π/4, π/4] [rad]."""
+    rel = wrap_angle(theta - axes)
+    return rel - round(rel / (math.pi / 2)) * (math.pi / 2)
+
+
 @njit(cache=True, nogil=True)
 def _swept_clear(a: FloatArray, b: FloatArray, segments: FloatArray, radius: float) -> bool:
     """Whether the segment a–b keeps at least ``radius`` from every segment [m]."""
@@ -1253,8 +1260,7 @@ class Explorer:
         (modulo a quarter turn), turning ``points`` (seen from the robot's spot) with it.
 
         Returns (as the generator's value) whether anything was corrected."""
-        rel = wrap_angle(space.theta - parallel)
-        delta = rel - round(rel / (math.pi / 2)) * (math.pi / 2)
+        delta = _off_axes(space.theta, parallel)
         if abs(delta) < math.radians(0.25):
             return False
         before = self.estimate
@@ -1276,8 +1282,7 @@ class Explorer:
         of where it stands in this space turns with the space.
 
         Returns (as the generator's value) the turned space and openings."""
-        rel = wrap_angle(space.theta - parallel)
-        delta = rel - round(rel / (math.pi / 2)) * (math.pi / 2)
+        delta = _off_axes(space.theta, parallel)
         if abs(delta) < 1e-9:
             return space, openings
         about = np.array([space.x, space.y])
