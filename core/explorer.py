@@ -1088,12 +1088,14 @@ class Explorer:
 
         if entry is not None:
             entry_xy = entry.xy
-            # The entry passage as this space sees it: the opening nearest to it.
+            # The wall of this space that faces the parent's wall with the entry on it.
+            facing = space.facing(-self.map.space(entry.origin).normal(entry.wall))
+            # The entry passage as this space sees it: the opening nearest to it, on that wall.
             best = None
             for w, offset, width in found:
                 xy = space.wall_point(w, offset)
                 d = float(np.hypot(*(xy - entry_xy)))
-                if d < 1.5 and (best is None or d < best[0]):
+                if w == facing and d < 1.5 and (best is None or d < best[0]):
                     best = (d, w, offset, width)
             if best is not None:
                 found.remove(best[1:])
@@ -1102,7 +1104,8 @@ class Explorer:
                     seen = space.wall_point(best[1], best[2])
                     wall = best[1]
                 else:  # not seen from inside: the wall facing the parent, at the entry point
-                    wall, offset, _ = space.nearest_wall(entry_xy)
+                    wall = facing
+                    offset, _ = space.along(wall, entry_xy)
                     seen = space.wall_point(wall, offset)
                 delta = anchor_delta(entry, seen, space, wall, self.options.wall_gap)
                 space = space.moved(delta)

@@ -92,6 +92,11 @@ class Space:
         tx, ty = (0.0, 1.0) if wall in ("left", "right") else (1.0, 0.0)
         return np.array([c * tx - s * ty, s * tx + c * ty])
 
+    def facing(self, direction: npt.ArrayLike) -> str:
+        """The wall whose outward normal is nearest ``direction`` (a map-frame vector)."""
+        d = np.asarray(direction, dtype=np.float64)
+        return max(WALLS, key=lambda w: float(self.normal(w) @ d))
+
     def wall_point(self, wall: str, offset: float, inset: float = 0.0) -> npt.NDArray[np.float64]:
         """The point at ``offset`` along ``wall``, ``inset`` metres inside the space."""
         centre = np.array([self.x, self.y])

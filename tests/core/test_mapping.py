@@ -146,6 +146,18 @@ def test_anchoring_puts_the_passage_in_one_place() -> None:
     assert (fixed.x, fixed.y) == pytest.approx((1.5, 3.6))
 
 
+def test_the_wall_facing_a_door_is_the_one_turned_toward_it() -> None:
+    # A child entered through the top wall of its parent faces it with its bottom wall,
+    # whatever its corner nearest the door; turned a little, and seen a quarter turn on.
+    parent = Space(0, 0.0, 0.0, 0.0, 8.0, 2.0)
+    child = Space(1, 3.0, 3.5, math.radians(2.0), 4.0, 5.0)
+    assert child.facing(-parent.normal("top")) == "bottom"
+    assert child.facing(-parent.normal("right")) == "left"
+    turned = child.in_frame(Pose2(0.0, 0.0, math.pi / 2))
+    assert turned.facing((1.0, 0.0)) == "right"
+    assert turned.facing((0.0, -1.0)) == "bottom"
+
+
 def test_routes_go_through_explored_passages() -> None:
     m = HybridMap()
     for i in range(4):
