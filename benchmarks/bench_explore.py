@@ -8,7 +8,9 @@ three tables:
    precision and recall, median room centre and size errors, final pose error, CPU time;
 2. the paper's Figures 5 and 6 as numbers, on the Figure 3 floor (``paper_floor``), 10 seeds:
    the map with neither anchors nor correction, anchors only (the paper's own simulation),
-   and both;
+   and both. ``centre`` is over the rooms matched to the truth (IoU ≥ 0.5), so a poor map
+   scores few, good matches; ``traced`` is over every room mapped, each against the true room
+   the robot was in while mapping it;
 3. pose error against distance travelled on ``large_floor``: odometry vs corrected.
 """
 
@@ -80,8 +82,8 @@ def main() -> None:
 
     print("\n2. The paper's Figures 5 and 6 on paper_floor, 10 seeds (means)")
     print(
-        f"{'variant':28} {'centre m':>9} {'roomR':>6} {'doorR':>6} {'final pose m':>13} "
-        f"{'odometry m':>11}"
+        f"{'variant':28} {'centre m':>9} {'traced m':>9} {'roomR':>6} {'doorR':>6} "
+        f"{'final pose m':>13} {'odometry m':>11}"
     )
     for label, opts in (
         ("neither", {"anchors": False, "pose_correction": False}),
@@ -91,6 +93,7 @@ def main() -> None:
         scores = [run("paper_floor", seed, **opts)[1] for seed in range(10)]
         print(
             f"{label:28} {mean([s.mean_centre_error for s in scores]):9.2f} "
+            f"{mean([s.mean_traced_centre_error for s in scores]):9.2f} "
             f"{mean([s.room_recall for s in scores]):6.2f} "
             f"{mean([s.door_recall for s in scores]):6.2f} "
             f"{mean([s.final_pose_error_corrected for s in scores]):13.2f} "

@@ -38,9 +38,10 @@ scored truth: ``truth_rooms``, ``truth_doors``, ``rooms_matched`` (IoU ≥ 0.5, 
 ``map_rooms_scored`` (map rooms less those matching only ignored rooms: the precision's
 denominator), ``doors_matched`` (within 0.5 m), ``passages_scored``, ``room_recall``,
 ``room_precision``, ``door_recall``, ``door_precision``, ``edge_recall``, ``edge_precision``,
-``mean_centre_error_m``, ``mean_size_error_m``; against every true room: ``all_truth_rooms``,
-``all_truth_doors``, ``all_room_recall``, ``all_room_precision``, ``all_door_recall``,
-``all_door_precision``; the pose: ``final_pose_error_odom_m``,
+``mean_centre_error_m``, ``mean_size_error_m``, ``mean_traced_centre_error_m`` (every map
+room against the true room the robot was in while mapping it); against every true room:
+``all_truth_rooms``, ``all_truth_doors``, ``all_room_recall``, ``all_room_precision``,
+``all_door_recall``, ``all_door_precision``; the pose: ``final_pose_error_odom_m``,
 ``final_pose_error_corrected_m``, ``mean_pose_error_odom_m``, ``mean_pose_error_corrected_m``;
 and ``cpu_s``, the exploration's CPU time in its worker process. See
 :func:`core.metrics.score_map` for the rules. ``None`` (empty in the CSV) where a field does
@@ -127,6 +128,7 @@ ROW_FIELDS = (
     "edge_precision",
     "mean_centre_error_m",
     "mean_size_error_m",
+    "mean_traced_centre_error_m",
     "all_truth_rooms",
     "all_truth_doors",
     "all_room_recall",
@@ -306,6 +308,7 @@ def run_one(
         "edge_precision": _num(scored.edge_precision) if has_truth else None,
         "mean_centre_error_m": _num(scored.mean_centre_error),
         "mean_size_error_m": _num(scored.mean_size_error),
+        "mean_traced_centre_error_m": _num(scored.mean_traced_centre_error),
         "all_truth_rooms": full.n_truth_rooms if full is not None else None,
         "all_truth_doors": full.n_truth_doors if full is not None else None,
         **_score_fields(full, "all_"),

@@ -222,6 +222,7 @@ class _Trajectory:
     true: list[tuple[float, float, float]] = field(default_factory=list)
     odom: list[tuple[float, float, float]] = field(default_factory=list)
     estimate: list[tuple[float, float, float]] = field(default_factory=list)
+    space: list[int | None] = field(default_factory=list)
 
 
 def _off_axes(theta: float, axes: float) -> float:
@@ -483,6 +484,7 @@ class Explorer:
                 "true": [list(p) for p in traj.true],
                 "odom": [list(p) for p in traj.odom],
                 "corrected": [list(_pose_tuple(frame @ Pose2(*p))) for p in traj.estimate],
+                "space": list(traj.space),
             },
             "stats": {
                 "first_space_error": self.first_space_error(),
@@ -524,6 +526,7 @@ class Explorer:
         t.true.append(_pose_tuple(self.state.true))
         t.odom.append(_pose_tuple(self.state.odom))
         t.estimate.append(_pose_tuple(self.estimate))
+        t.space.append(self.current)
 
     # ---- sensing ----------------------------------------------------------------------------
 

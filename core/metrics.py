@@ -23,6 +23,13 @@ Hungarian solve on each connected group of candidate pairs). For every match:
 
 ``room_precision`` is matched / map rooms and ``room_recall`` matched / true rooms.
 
+A match needs overlap, so the centre error of matches leaves out the rooms a map put too far
+off: a poor map scores few matches, each of them good. When the trajectory tells, per sample,
+the space the robot was in (``trajectory.space``), each map room is also **traced** to the true
+room the robot truly stood in for most of its samples in that space, and its **traced centre
+error** is the distance between the two centres, whatever their overlap. That is the map's
+error as the simulator knows it, over every room mapped.
+
 Doors and edges
 ---------------
 Every map passage (explored or not) is a door seen by the map; it matches a true door whose
@@ -90,7 +97,7 @@ import numpy as np
 import numpy.typing as npt
 
 from core.floorplan import FloorPlan
-from core.geometry import FloatArray, Pose2, as_points, wrap_angle
+from core.geometry import BoolArray, FloatArray, Pose2, as_points, wrap_angle
 from core.validate import as_array as _array
 from core.validate import as_object as _object
 from core.validate import required as _key
@@ -764,6 +771,7 @@ class _Trajectory:
     true: FloatArray
     odom: FloatArray
     corrected: FloatArray
+    space: IntArray | None = None  # the map room the robot was in, −1 for none
 
 
 @dataclass(frozen=True)
@@ -864,7 +872,19 @@ def _parse_trajectory(value: object) -> _Trajectory:
                 f"{path}: has {len(poses[name])} samples but trajectory.distance has "
                 f"{len(distance)}"
             )
-    return _Trajectory(distance, poses["true"], poses["odom"], poses["corrected"])
+    space = None
+    if obj.get("space") is not None:
+        raw = _array(obj["space"], "trajectory.space")
+        if len(raw) != len(distance):
+            raise ValueError(
+                f"trajectory.space: has {len(raw)} samples but trajectory.distance has "
+                f"{len(distance)}"
+            )
+        space = np.array(
+            [-1 if v is None else _int(v, f"trajectory.space[{i}]") for i, v in enumerate(raw)],
+            dtype=np.int64,
+        )
+    return _Trajectory(distance, poses["true"], poses["odom"], poses["corrected"], space)
 
 
 def _parse_map(data: object) -> _Map:
@@ -1257,6 +1277,11 @@ class MapScore:
         Over the matches, of :attr:`RoomMatch.size_error`.
     mean_theta_error_deg, median_theta_error_deg : float or None, deg
         Over the matches with a rectangular true room.
+    traced : tuple of (int, str, float)
+        (map id, true room, centre error [m]) of every map room traced to a kept true room
+        through the trajectory's ``space`` (empty without it).
+    mean_traced_centre_error, median_traced_centre_error : float or None, m
+        Over :attr:`traced`.
     n_passages, n_truth_doors : int
         Passages in the map (explored or not) and doors in the truth.
     door_precision, door_recall : float or None
@@ -1295,6 +1320,9 @@ class MapScore:
     median_size_error: float | None
     mean_theta_error_deg: float | None
     median_theta_error_deg: float | None
+    traced: tuple[tuple[int, str, float], ...]
+    mean_traced_centre_error: float | None
+    median_traced_centre_error: float | None
     n_passages: int
     n_truth_doors: int
     door_precision: float | None
@@ -1358,8 +1386,8 @@ class MapScore:
                 out[name] = None if value is None else value.to_dict()
             elif name in ("matched", "door_matches"):
                 out[name] = [m.to_dict() for m in value]
-            elif name == "correct_edges":
-                out[name] = [list(pair) for pair in value]
+            elif name in ("correct_edges", "traced"):
+                out[name] = [list(row) for row in value]
             elif isinstance(value, tuple):
                 out[name] = list(value)
             elif isinstance(value, float):
@@ -1392,6 +1420,41 @@ def _sides_against(truth: Truth, index: int, theta: float) -> tuple[float, float
     u = poly[:, 0] * c + poly[:, 1] * s
     v = -poly[:, 0] * s + poly[:, 1] * c
     return float(np.ptp(u)), float(np.ptp(v)), None
+
+
+def _traced(doc: _Map, truth: Truth, poses: Sequence[Pose2]) -> tuple[tuple[int, str, float], ...]:
+    """Each map room (world ``poses``) against the true room the robot stood in for most of
+    its trajectory samples in that space: (map id, true room, centre error [m])."""
+    traj = doc.trajectory
+    if traj is None or traj.space is None or not len(traj.space):
+        return ()
+    xy = traj.true[:, :2]
+    room = np.full(len(xy), -1, dtype=np.int64)
+    for j, poly in enumerate(truth.room_polygons):
+        lo, hi = truth._boxes[j, :2], truth._boxes[j, 2:]
+        near = np.flatnonzero(((xy >= lo) & (xy <= hi)).all(axis=1) & (room < 0))
+        if len(near):
+            room[near[_inside(xy[near], poly)]] = j
+    out = []
+    for room_doc, pose in zip(doc.rooms, poses, strict=True):
+        seen = room[(traj.space == room_doc.id) & (room >= 0)]
+        if not len(seen):
+            continue
+        j = int(np.bincount(seen).argmax())
+        centre = truth._centroids[j]
+        error = math.hypot(pose.x - centre[0], pose.y - centre[1])
+        out.append((room_doc.id, truth.room_ids[j], error))
+    return tuple(out)
+
+
+def _inside(points: FloatArray, ring: FloatArray) -> BoolArray:
+    """Whether each point lies inside the simple polygon ``ring`` (even-odd rule)."""
+    x, y = points[:, 0:1], points[:, 1:2]
+    a, b = ring, np.roll(ring, -1, axis=0)
+    crosses = (a[:, 1] > y) != (b[:, 1] > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        at = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+    return np.asarray((crosses & (x < at)).sum(axis=1) % 2 == 1)
 
 
 def _iou_matrix(
@@ -1575,6 +1638,7 @@ def score_map(
             map_to_world=m2w,
         )
 
+    traced = _traced(doc, truth, poses)
     centre = [m.centre_error for m in matches]
     size = [m.size_error for m in matches]
     theta = [m.theta_error_deg for m in matches if m.theta_error_deg is not None]
@@ -1597,6 +1661,9 @@ def score_map(
         median_size_error=_median(size),
         mean_theta_error_deg=_mean(theta),
         median_theta_error_deg=_median(theta),
+        traced=traced,
+        mean_traced_centre_error=_mean([t[2] for t in traced]),
+        median_traced_centre_error=_median([t[2] for t in traced]),
         n_passages=len(doc.passages),
         n_truth_doors=truth.n_doors,
         door_precision=_ratio(len(door_pairs), len(doc.passages) - len(ignored_passages)),

@@ -37,6 +37,15 @@ def test_every_builtin_plan_is_explored_to_the_end(name: str) -> None:
     assert abs(m["rooms"][0]["theta"]) < 1e-9  # and its axes
     score = score_map(m, Truth.from_plan(plan))
     assert score.room_recall > 0 and score.room_precision is not None
+    # Every sample says which space the robot was in; every room is traced to its true room,
+    # and a room that matched is traced to the room it matched, at the same centre error.
+    spaces = m["trajectory"]["space"]
+    assert len(spaces) == len(m["trajectory"]["distance"])
+    assert {s for s in spaces if s is not None} == {r["id"] for r in m["rooms"]}
+    traced = {i: (room, error) for i, room, error in score.traced}
+    assert set(traced) == {r["id"] for r in m["rooms"]}
+    for match in score.matched:
+        assert traced[match.map_id] == (match.truth_id, pytest.approx(match.centre_error))
 
 
 def test_the_same_seed_replays_bit_for_bit() -> None:

@@ -561,6 +561,7 @@ def _trajectory_map(n: int = 21) -> tuple[dict[str, Any], np.ndarray]:
         "true": true.tolist(),
         "odom": into(odom_to_world, odom_world),
         "corrected": into(map_to_world, corrected_world),
+        "space": [None] * n,
     }
     return doc, distance
 
@@ -615,6 +616,50 @@ def test_error_vs_distance_empty_bins_and_bad_bin() -> None:
     for bad in (0.0, -1.0, math.nan, math.inf):
         with pytest.raises(ValueError, match="bin_m"):
             pose.error_vs_distance(bad)
+
+
+def test_a_room_mapped_too_far_off_to_match_is_still_traced_through_the_trajectory() -> None:
+    # Two 4 m rooms side by side; the map puts the second one 3 m off, where it overlaps
+    # nothing: no match, but the robot's true track says which room it was.
+    truth = Truth(
+        ("a", "b"),
+        (
+            np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]]),
+            np.array([[4.0, 0.0], [8.0, 0.0], [8.0, 4.0], [4.0, 4.0]]),
+        ),
+    )
+    doc = _empty_map()
+    doc["rooms"] = [
+        {"id": 0, "x": 2.1, "y": 2.0, "width": 4.0, "height": 4.0, "theta": 0.0},
+        {"id": 1, "x": 6.0, "y": 5.0, "width": 4.0, "height": 4.0, "theta": 0.0},
+    ]
+    # In room a as space 0, in room b as space 1, and one sample outside both rooms.
+    true = [[1.0, 1.0, 0.0], [3.0, 2.0, 0.0], [4.0, 6.0, 0.0], [5.0, 2.0, 0.0], [7.0, 3.0, 0.0]]
+    doc["trajectory"] = {
+        "distance": [0.0, 2.0, 4.0, 6.0, 8.0],
+        "true": true,
+        "odom": true,
+        "corrected": true,
+        "space": [0, 0, 1, 1, None],
+    }
+    doc["odom_to_world"] = {"x": 0.0, "y": 0.0, "theta": 0.0}
+    score = score_map(doc, truth)
+    assert [m.map_id for m in score.matched] == [0]
+    assert score.mean_centre_error == pytest.approx(0.1)
+    assert [(i, r) for i, r, _ in score.traced] == [(0, "a"), (1, "b")]
+    assert [e for _, _, e in score.traced] == [pytest.approx(0.1), pytest.approx(3.0)]
+    assert score.mean_traced_centre_error == pytest.approx(1.55)
+    assert score.to_dict()["traced"][1] == [1, "b", pytest.approx(3.0)]
+    # The most samples decide: a space seen mostly from room b is traced to b.
+    doc["trajectory"]["space"] = [1, 0, 1, 1, 1]
+    assert [(i, r) for i, r, _ in score_map(doc, truth).traced] == [(0, "a"), (1, "b")]
+    doc["trajectory"]["space"] = [1, 1, 1, 0, 0]
+    assert [(i, r) for i, r, _ in score_map(doc, truth).traced] == [(0, "b"), (1, "a")]
+    # Without the trajectory's spaces, nothing is traced.
+    del doc["trajectory"]["space"]
+    score = score_map(doc, truth)
+    assert score.traced == ()
+    assert score.mean_traced_centre_error is None
 
 
 def test_missing_or_empty_trajectory_gives_no_pose_metrics() -> None:
@@ -676,6 +721,9 @@ def _set(path: tuple[Any, ...], value: Any) -> Any:
         (_set(("trajectory", "odom", 2, 1), math.nan), "trajectory.odom[2][1]: must be a finite"),
         (_set(("trajectory", "distance", 4), -1.0), "trajectory.distance[4]: must be >= 0"),
         (_set(("trajectory", "corrected"), [[0, 0, 0]]), "trajectory.corrected: has 1 samples"),
+        (_set(("trajectory", "space"), [0, 1]), "trajectory.space: has 2 samples"),
+        (_set(("trajectory", "space"), {}), "trajectory.space: must be an array"),
+        (_set(("trajectory", "space", 3), 1.5), "trajectory.space[3]: must be an integer"),
     ],
 )
 def test_bad_map_names_the_path(mutate: Any, message: str) -> None:
