@@ -6,7 +6,8 @@ three tables:
 1. every built-in plan, anchors and pose correction on, N seeds from S (default 5 from 0;
    seeds the explorer was never tuned on, such as 10-19, tell how it generalises): room and door
    precision and recall, median room centre and size errors, final pose error, CPU time;
-2. the paper's Figures 5 and 6 as numbers, on the Figure 3 floor (``paper_floor``), 10 seeds:
+2. the paper's Figures 5 and 6 as numbers, on the Figure 3 floor (``paper_floor``), 10 seeds
+   at the default odometry errors and at a half and a quarter of them:
    the map with neither anchors nor correction, anchors only (the paper's own simulation),
    and both. ``centre`` is over the rooms matched to the truth (IoU ≥ 0.5), so a poor map
    scores few, good matches; ``traced`` is over every room mapped, each against the true room
@@ -17,6 +18,7 @@ three tables:
 from __future__ import annotations
 
 import argparse
+import itertools
 import statistics
 import time
 from typing import Any
@@ -80,19 +82,23 @@ def main() -> None:
             f"{statistics.fmean(cpu):6.2f} {sum(events) / sum(cpu):9.0f}"
         )
 
-    print("\n2. The paper's Figures 5 and 6 on paper_floor, 10 seeds (means)")
+    print("\n2. The paper's Figures 5 and 6 on paper_floor, 10 seeds (means), at the default")
+    print("   odometry errors (noise 1) and at a half and a quarter of them")
     print(
-        f"{'variant':28} {'centre m':>9} {'traced m':>9} {'roomR':>6} {'doorR':>6} "
+        f"{'noise':>5} {'variant':28} {'centre m':>9} {'traced m':>9} {'roomR':>6} {'doorR':>6} "
         f"{'final pose m':>13} {'odometry m':>11}"
     )
-    for label, opts in (
-        ("neither", {"anchors": False, "pose_correction": False}),
-        ("anchors only (the paper)", {"anchors": True, "pose_correction": False}),
-        ("anchors and correction", {"anchors": True, "pose_correction": True}),
+    for noise, (label, opts) in itertools.product(
+        (1.0, 0.5, 0.25),
+        (
+            ("neither", {"anchors": False, "pose_correction": False}),
+            ("anchors only (the paper)", {"anchors": True, "pose_correction": False}),
+            ("anchors and correction", {"anchors": True, "pose_correction": True}),
+        ),
     ):
-        scores = [run("paper_floor", seed, **opts)[1] for seed in range(10)]
+        scores = [run("paper_floor", seed, odometry_noise=noise, **opts)[1] for seed in range(10)]
         print(
-            f"{label:28} {mean([s.mean_centre_error for s in scores]):9.2f} "
+            f"{noise:5.2f} {label:28} {mean([s.mean_centre_error for s in scores]):9.2f} "
             f"{mean([s.mean_traced_centre_error for s in scores]):9.2f} "
             f"{mean([s.room_recall for s in scores]):6.2f} "
             f"{mean([s.door_recall for s in scores]):6.2f} "
