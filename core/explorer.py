@@ -96,6 +96,12 @@ OPEN_MARGIN = 0.3
 CLEAR_MARGIN = 0.5
 #: Widest open side taken for a passage into the rest of a space that is no rectangle [m].
 MAX_OPEN_WIDTH = 5.0
+#: A wall ahead at least this much beyond the follow distance, where the fit put the next
+#: wall, makes what the front sonar sees at the follow distance a step in the wall followed,
+#: at most MAX_STEP_DEPTH deep, gone around at most MAX_STEPS times per side [m, m, count].
+STEP_CLEAR = 3.0
+MAX_STEP_DEPTH = 1.5
+MAX_STEPS = 3
 #: Most sides one wall-following loop drives (four make a loop of a well-fitted rectangle).
 MAX_SIDES = 8
 #: Nearest a fitted side may be and still go unechoed by the beams facing it, as a wall [m].
@@ -1405,7 +1411,9 @@ class Explorer:
         resid: list[float] = []
         travelled = 0.0
         direction = np.array([math.cos(heading), math.sin(heading)])
-        detours = 0
+        detours = steps = 0
+        # Gone around a step, off the follow line; then along the step's side.
+        stepped = beside = False
         # Where the rectangle puts the wall at the follow distance, a long side reading is an
         # opening, not a lost wall: seek the wall only when the fit says it is farther, and
         # then not much farther than it says, never through a door.
@@ -1436,6 +1444,7 @@ class Explorer:
             ranges.append(side)
             wall_seen = math.isfinite(side) and abs(side - target) < 0.3
             if wall_seen:
+                beside = stepped
                 # Keep the distance: hold a heading a little toward (or away from) the wall,
                 # in proportion to the range error, never more than 10° off the wall's line.
                 lean = max(-0.17, min(0.17, 0.5 * (side - target)))
@@ -1444,6 +1453,15 @@ class Explorer:
                 if abs(side - expected) < 0.25:
                     resid_s.append(travelled)
                     resid.append(side - expected)
+            elif beside and self._back_in_sight(space, wall, side, target):
+                # Past the end of a step gone around, the side sonar sees the wall where the
+                # rectangle puts it: back onto the follow line (not where it reads farther,
+                # through a door, or past furniture the rectangle was fitted to).
+                stepped = beside = False
+                back = yield from self._back_to_line(space, wall, heading)
+                if back:
+                    resid_s.clear()
+                    resid.clear()
             if opts.pose_correction and len(resid_s) >= 8:
                 # Every ~0.8 m of clean wall: heading from the drift of the side range,
                 # then the position from the ring against the rectangle.
@@ -1459,7 +1477,25 @@ class Explorer:
                 resid.clear()
             ahead = float(r[FRONT])
             if ahead <= stop_front + 0.05:
-                break  # the next wall is at the follow distance: a corner
+                # The next wall at the follow distance: a corner, unless the fit saw that
+                # wall far ahead and the way on is blocked (not just an edge in the beam).
+                # Then this is a step in the wall followed (a pillar, a wall jogging inward,
+                # a cupboard against it): around it, the side goes on.
+                far = self._distance_to_wall(space, next_name) > d + STEP_CLEAR
+                seen = space.supported[WALLS.index(next_name)]
+                on = self.estimate.xy + d * np.array(
+                    [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
+                )
+                blocked = far and seen and not self._segment_free(self.estimate.xy, on, 0.02)
+                if blocked and steps < MAX_STEPS:
+                    steps += 1
+                    around = yield from self._step_around(heading, target, points)
+                    if around:
+                        stepped = True
+                        resid_s.clear()
+                        resid.clear()
+                        continue
+                break
             if inside is not None and not inside.contains(self.estimate.xy, margin=-0.3):
                 break  # out of the space (through a door)
             if firm_ahead and self._distance_to_wall(space, next_name) < d - 0.5:
@@ -1496,6 +1532,69 @@ class Explorer:
                     continue
             out.append((start, end, o.width + beam))
         return out
+
+    def _step_around(
+        self, heading: float, target: float, points: list[FloatArray]
+    ) -> Generator[Event, None, bool]:
+        """Follow the face of a step ahead (wall on the right) to its end, clear its edge by
+        the follow distance, and face ``heading`` again, beside the wall past the step.
+
+        Returns (as the generator's value) whether the face ended within
+        :data:`MAX_STEP_DEPTH`; a longer one is the next wall, and the robot stays on it.
+        """
+        d = self.options.follow_distance
+        yield from self._turn(wrap_angle(heading + math.pi / 2 - self.estimate.theta))
+        moved = 0.0
+        while True:
+            if moved >= MAX_STEP_DEPTH:
+                return False
+            ahead = self.estimate.xy + 0.1 * np.array(
+                [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
+            )
+            if not self._segment_free(self.estimate.xy, ahead, clearance=0.02):
+                return False
+            yield from self._drive(0.1, chunk=0.1, sense=False)
+            moved += 0.1
+            r, event = self._fire(self.ring, "ring")
+            yield event
+            points.append(self._fired_points[np.isfinite(r)])
+            side = float(r[RIGHT])
+            if not (math.isfinite(side) and side < target + OPEN_MARGIN):
+                break  # past the face's end
+        clear = self.estimate.xy + (d - 0.1) * np.array(
+            [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
+        )
+        if not self._segment_free(self.estimate.xy, clear, clearance=0.02):
+            return False
+        yield from self._drive(d - 0.1, chunk=0.1, sense=False)
+        yield from self._turn(wrap_angle(heading - self.estimate.theta))
+        return True
+
+    def _back_in_sight(self, space: Space, wall: str, side: float, target: float) -> bool:
+        """Whether the robot is off the follow line of ``wall`` and the side reading ``side``
+        finds that wall where the rectangle puts it."""
+        d = self.options.follow_distance
+        away = self._distance_to_wall(space, wall)
+        return away > d + 0.35 and math.isfinite(side) and abs(side - (away - (d - target))) < 0.3
+
+    def _back_to_line(
+        self, space: Space, wall: str, heading: float
+    ) -> Generator[Event, None, bool]:
+        """From beside a step's far end back to the follow distance from ``wall``: on past
+        the step's corner by the robot's radius, then across to the line, facing ``heading``.
+
+        Returns (as the generator's value) whether the way was free and driven."""
+        d = self.options.follow_distance
+        forward = np.array([math.cos(heading), math.sin(heading)])
+        here = self.estimate.xy
+        past = here + forward * (self.options.robot_radius + 0.2)
+        on = past - space.normal(wall) * -(self._distance_to_wall(space, wall) - d)
+        if not (self._segment_free(here, past, 0.05) and self._segment_free(past, on, 0.05)):
+            return False
+        for waypoint in (past, on):
+            yield from self._go_straight(waypoint)
+        yield from self._turn(wrap_angle(heading - self.estimate.theta))
+        return True
 
     def _seek_wall(
         self, heading: float, target: float, stop_front: float, reach: float = 8.0

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from core.events import EVENT_KINDS
-from core.explorer import ExploreOptions, Explorer
+from core.explorer import MAX_STEP_DEPTH, ExploreOptions, Explorer
 from core.floorplan import FloorPlan, builtin_plan, builtin_plans
 from core.geometry import Pose2
 from core.mapper import Space
@@ -266,6 +266,52 @@ def test_a_detour_goes_around_an_obstacle_inside_the_space() -> None:
     )
     done, x = _detour_from_start(plan)
     assert done and 5.2 < x < 8.0 - 0.25
+
+
+def _hall_with_a_cupboard() -> FloorPlan:
+    # A 10 × 6 m hall and a side room, joined by a door in the wall x = 10 at y = 4.6; a
+    # cupboard 0.7 m deep stands against that wall before the door (y 2.0 to 3.2).
+    return FloorPlan.from_dict(
+        {
+            "format": "roomgraph.floorplan/1",
+            "name": "a hall with a cupboard against the wall",
+            "rooms": [
+                {"id": "hall", "x": 5.0, "y": 3.0, "width": 10.0, "height": 6.0, "theta": 0.0},
+                {"id": "side", "x": 12.15, "y": 3.0, "width": 4.2, "height": 6.0, "theta": 0.0},
+            ],
+            "doors": [{"id": "d", "between": ["hall", "side"], "x": 10.05, "y": 4.6, "width": 0.9}],
+            "obstacles": [{"x": 9.65, "y": 2.6, "width": 0.7, "height": 1.2, "theta": 0.0}],
+            "start": {"x": 3.0, "y": 2.0, "theta": 0.0},
+        }
+    )
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_wall_follower_goes_around_a_cupboard_and_finds_the_door_past_it(seed: int) -> None:
+    # Its front sonar finds the cupboard at the follow distance, 4 m before the corner the
+    # fit saw: a step in the wall, gone around, and the side goes on past it, back on the
+    # follow line, where the door is. Taking the cupboard for the corner, the robot crossed
+    # the hall instead and never found the door (0 of these 4 seeds).
+    plan = _hall_with_a_cupboard()
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=seed))
+    explorer.run()
+    score = score_map(explorer.map_dict(), Truth.from_plan(plan))
+    assert score.room_recall == 1.0 and score.room_precision == 1.0
+    assert score.door_recall == 1.0
+    assert score.median_centre_error is not None and score.median_centre_error < 0.2
+
+
+def test_a_face_longer_than_a_step_is_the_next_wall() -> None:
+    # Facing the top wall of the hall 0.6 m away, the face to follow runs on for metres: no
+    # step, and the robot stops within the deepest step it goes around.
+    plan = FloorPlan.from_dict({**_hall_with_a_cupboard().to_dict(), "obstacles": []})
+    plan = FloorPlan.from_dict({**plan.to_dict(), "start": {"x": 6.0, "y": 5.4, "theta": 1.5708}})
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=0))
+    start = explorer.state.true
+    done = _run_generator(explorer._step_around(0.0, 0.4, []))  # ahead, in the start's frame
+    assert done is False
+    moved = explorer.state.true.distance_to(start)
+    assert 1.0 < moved <= MAX_STEP_DEPTH + 0.15
 
 
 def test_a_sweep_puts_back_a_robot_lost_by_most_of_a_metre() -> None:
