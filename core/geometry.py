@@ -531,6 +531,17 @@ def points_in_boxes(points: FloatArray, boxes: FloatArray, margin: float = 0.0) 
     return np.asarray(inside)
 
 
+def points_in_polygon(points: FloatArray, ring: FloatArray) -> BoolArray:
+    """(N,) whether each point lies inside the simple polygon ``ring`` ((K, 2), either
+    winding; even-odd rule, points on an edge either way)."""
+    x, y = points[:, 0:1], points[:, 1:2]
+    a, b = ring, np.roll(ring, -1, axis=0)
+    crosses = (a[:, 1] > y) != (b[:, 1] > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        at = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+    return np.asarray((crosses & (x < at)).sum(axis=1) % 2 == 1)
+
+
 def points_in_any_box(points: FloatArray, boxes: FloatArray, margin: float = 0.0) -> BoolArray:
     """(N,) whether each point lies in at least one box; compiled :func:`points_in_boxes`."""
     out = np.zeros(len(points), dtype=np.bool_)

@@ -97,7 +97,7 @@ import numpy as np
 import numpy.typing as npt
 
 from core.floorplan import FloorPlan
-from core.geometry import BoolArray, FloatArray, Pose2, as_points, wrap_angle
+from core.geometry import FloatArray, Pose2, as_points, points_in_polygon, wrap_angle
 from core.validate import as_array as _array
 from core.validate import as_object as _object
 from core.validate import required as _key
@@ -1434,7 +1434,7 @@ def _traced(doc: _Map, truth: Truth, poses: Sequence[Pose2]) -> tuple[tuple[int,
         lo, hi = truth._boxes[j, :2], truth._boxes[j, 2:]
         near = np.flatnonzero(((xy >= lo) & (xy <= hi)).all(axis=1) & (room < 0))
         if len(near):
-            room[near[_inside(xy[near], poly)]] = j
+            room[near[points_in_polygon(xy[near], poly)]] = j
     out = []
     for room_doc, pose in zip(doc.rooms, poses, strict=True):
         seen = room[(traj.space == room_doc.id) & (room >= 0)]
@@ -1445,16 +1445,6 @@ def _traced(doc: _Map, truth: Truth, poses: Sequence[Pose2]) -> tuple[tuple[int,
         error = math.hypot(pose.x - centre[0], pose.y - centre[1])
         out.append((room_doc.id, truth.room_ids[j], error))
     return tuple(out)
-
-
-def _inside(points: FloatArray, ring: FloatArray) -> BoolArray:
-    """Whether each point lies inside the simple polygon ``ring`` (even-odd rule)."""
-    x, y = points[:, 0:1], points[:, 1:2]
-    a, b = ring, np.roll(ring, -1, axis=0)
-    crosses = (a[:, 1] > y) != (b[:, 1] > y)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        at = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
-    return np.asarray((crosses & (x < at)).sum(axis=1) % 2 == 1)
 
 
 def _iou_matrix(

@@ -139,7 +139,14 @@ import yaml
 from numba import njit
 from PIL import Image, UnidentifiedImageError
 
-from core.geometry import BoolArray, FloatArray, Pose2, as_points, points_in_any_box
+from core.geometry import (
+    BoolArray,
+    FloatArray,
+    Pose2,
+    as_points,
+    points_in_any_box,
+    points_in_polygon,
+)
 from core.metrics import Truth, min_area_rectangle, rectangle_polygon
 from core.world import World
 
@@ -1170,6 +1177,7 @@ def start_pose(
     *,
     free_thresh: float | None = WHITE_THRESH,
     min_free_area: float = 0.5,
+    within: tuple[FloatArray, ...] | None = None,
 ) -> Pose2:
     """A collision-free start: the free cell farthest from anything not free.
 
@@ -1180,6 +1188,9 @@ def start_pose(
         The robot's radius.
     free_thresh, min_free_area
         As for :func:`world_from_occupancy` (use the same values).
+    within : tuple of (K, 2) float arrays, m, optional
+        Polygons (world frame), such as the rooms a benchmark scores: the start is the best
+        cell inside one of them, or, when none has the clearance, the best cell anywhere.
 
     Returns
     -------
@@ -1205,6 +1216,16 @@ def start_pose(
     blocked = np.pad(~largest, 1, constant_values=True)
     clearance = (_edt_kernel(blocked)[1:-1, 1:-1] - 0.5) * occ.resolution
     clearance[~largest] = -np.inf
+    if within:
+        rows, cols = np.nonzero(largest)
+        centres = occ.to_world(np.stack([cols + 0.5, rows + 0.5], axis=1))
+        inside = np.zeros(len(centres), dtype=bool)
+        for ring in within:
+            inside |= points_in_polygon(centres, np.asarray(ring, dtype=np.float64))
+        kept = np.full_like(clearance, -np.inf)
+        kept[rows[inside], cols[inside]] = clearance[rows[inside], cols[inside]]
+        if kept.max() >= r + occ.resolution:
+            clearance = kept
     best = int(np.argmax(clearance))  # the first maximum in raster order
     i, j = divmod(best, clearance.shape[1])
     if clearance[i, j] < r + occ.resolution:

@@ -104,13 +104,16 @@ class Scenario:
         path = Path(path)
         occ = load_occupancy(path)
         floor = world_from_occupancy(occ)
-        start = start_pose(occ, robot_radius)
         area = float(floor.free_grid.sum()) * occ.resolution**2
         if occ.ground_truth is None:
+            start = start_pose(occ, robot_radius)
             return cls(occ.name, floor, start, None, None, "none", area, occupancy=occ)
         source = _plain_floor(path, occ.ground_truth)
         truth_all = truth_from_segmentation(occ if source == path else load_occupancy(source))
         truth = benchmark_truth(truth_all)
+        # A robot is set down in a room: the start is the most open spot of a scored room,
+        # not of a hall or an outdoor patch the benchmark leaves out.
+        start = start_pose(occ, robot_radius, within=truth.room_polygons)
         return cls(occ.name, floor, start, truth, truth_all, "benchmark", area, occupancy=occ)
 
 

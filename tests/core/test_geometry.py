@@ -18,6 +18,7 @@ from core.geometry import (
     point_segment_distances,
     points_in_any_box,
     points_in_boxes,
+    points_in_polygon,
     ray_segment_distances,
     segment_arrays,
     wrap_angle,
@@ -194,3 +195,12 @@ def test_array_validation() -> None:
     with pytest.raises(ValueError, match="not finite"):
         as_segments([[[0.0, 0.0], [math.inf, 0.0]]])
     assert as_segments([]).shape == (0, 2, 2)
+
+
+def test_points_in_an_l_shaped_polygon_either_winding() -> None:
+    ring = np.array([[0, 0], [4, 0], [4, 1], [1, 1], [1, 3], [0, 3]], dtype=np.float64)
+    pts = np.array([[0.5, 0.5], [3.5, 0.5], [0.5, 2.5], [2.0, 2.0], [5.0, 0.5], [-0.1, 1.0]])
+    want = [True, True, True, False, False, False]
+    assert points_in_polygon(pts, ring).tolist() == want
+    assert points_in_polygon(pts, ring[::-1]).tolist() == want
+    assert points_in_polygon(np.zeros((0, 2)), ring).shape == (0,)

@@ -350,6 +350,13 @@ def test_start_pose(two_rooms: OccupancyMap) -> None:
         start_pose(two_rooms, 1.5)
     with pytest.raises(ValueError, match="radius"):
         start_pose(two_rooms, -0.1)
+    # Kept to room A (2.0 m × 2.6 m, cells 2-22 × 2-28), the start is A's widest spot.
+    room_a = truth_from_segmentation(two_rooms).room_polygons[0]
+    in_a = start_pose(two_rooms, 0.25, within=(room_a,))
+    assert math.dist((in_a.x, in_a.y), _cells(12, 15)) < 0.1
+    assert world.clearance(in_a.x, in_a.y) >= 0.95
+    # A room too narrow for the robot to start in: the widest spot anywhere, as without it.
+    assert start_pose(two_rooms, 1.1, within=(room_a,)) == start_pose(two_rooms, 1.1)
 
 
 # --------------------------------------------------------------------------------------------
