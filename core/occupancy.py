@@ -1216,17 +1216,24 @@ def start_pose(
     blocked = np.pad(~largest, 1, constant_values=True)
     clearance = (_edt_kernel(blocked)[1:-1, 1:-1] - 0.5) * occ.resolution
     clearance[~largest] = -np.inf
-    if within:
-        rows, cols = np.nonzero(largest)
-        centres = occ.to_world(np.stack([cols + 0.5, rows + 0.5], axis=1))
-        inside = np.zeros(len(centres), dtype=bool)
-        for ring in within:
-            inside |= points_in_polygon(centres, np.asarray(ring, dtype=np.float64))
-        kept = np.full_like(clearance, -np.inf)
-        kept[rows[inside], cols[inside]] = clearance[rows[inside], cols[inside]]
-        if kept.max() >= r + occ.resolution:
-            clearance = kept
     best = int(np.argmax(clearance))  # the first maximum in raster order
+    if within:
+        # The clear enough cells from the clearest down (ties in raster order), a batch at a
+        # time, until one lies in a polygon.
+        flat = clearance.ravel()
+        cells = np.flatnonzero(flat >= r + occ.resolution)
+        cells = cells[np.lexsort((cells, -flat[cells]))]
+        rings = [np.asarray(ring, dtype=np.float64) for ring in within]
+        for k in range(0, len(cells), 4096):
+            batch = cells[k : k + 4096]
+            i, j = np.divmod(batch, clearance.shape[1])
+            centres = occ.to_world(np.stack([j + 0.5, i + 0.5], axis=1))
+            inside = np.zeros(len(batch), dtype=bool)
+            for ring in rings:
+                inside |= points_in_polygon(centres, ring)
+            if inside.any():
+                best = int(batch[int(np.argmax(inside))])
+                break
     i, j = divmod(best, clearance.shape[1])
     if clearance[i, j] < r + occ.resolution:
         raise ValueError(
