@@ -629,6 +629,11 @@ class Explorer:
             if self.state.collided:
                 return
 
+    def _ahead(self, distance: float) -> FloatArray:
+        """The point ``distance`` [m] straight ahead of the pose estimate (mapper frame)."""
+        heading = np.array([math.cos(self.estimate.theta), math.sin(self.estimate.theta)])
+        return np.asarray(self.estimate.xy + distance * heading, dtype=np.float64)
+
     def _true_of(self, points: FloatArray) -> FloatArray:
         """Mapper-frame points where they truly are, given the current pose error."""
         return (self.state.true @ self.estimate.inverse()).apply(points)
@@ -981,9 +986,7 @@ class Explorer:
     def _wander(self, distance: float) -> Iterator[Event]:
         """Drive ``distance`` in the first free direction, turning a quarter turn at a time."""
         for _ in range(4):
-            ahead = self.estimate.xy + distance * np.array(
-                [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
-            )
+            ahead = self._ahead(distance)
             if self._segment_free(self.estimate.xy, ahead, clearance=0.1):
                 yield from self._drive(distance)
                 return
@@ -1421,9 +1424,7 @@ class Explorer:
         if abs(away - d) > 0.35 or not space.supported[WALLS.index(wall)]:
             yield from self._seek_wall(heading, target, stop_front, max(0.3, away - d + 0.6))
         while travelled < 40.0:
-            nxt = self.estimate.xy + step * np.array(
-                [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
-            )
+            nxt = self._ahead(step)
             if not self._segment_free(self.estimate.xy, nxt, clearance=0.02):
                 if detours < 2:
                     detours += 1
@@ -1483,9 +1484,7 @@ class Explorer:
                 # a cupboard against it): around it, the side goes on.
                 far = self._distance_to_wall(space, next_name) > d + STEP_CLEAR
                 seen = space.supported[WALLS.index(next_name)]
-                on = self.estimate.xy + d * np.array(
-                    [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
-                )
+                on = self._ahead(d)
                 blocked = far and seen and not self._segment_free(self.estimate.xy, on, 0.02)
                 if blocked and steps < MAX_STEPS:
                     steps += 1
@@ -1548,9 +1547,7 @@ class Explorer:
         while True:
             if moved >= MAX_STEP_DEPTH:
                 return False
-            ahead = self.estimate.xy + 0.1 * np.array(
-                [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
-            )
+            ahead = self._ahead(0.1)
             if not self._segment_free(self.estimate.xy, ahead, clearance=0.02):
                 return False
             yield from self._drive(0.1, chunk=0.1, sense=False)
@@ -1561,9 +1558,7 @@ class Explorer:
             side = float(r[RIGHT])
             if not (math.isfinite(side) and side < target + OPEN_MARGIN):
                 break  # past the face's end
-        clear = self.estimate.xy + (d - 0.1) * np.array(
-            [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
-        )
+        clear = self._ahead(d - 0.1)
         if not self._segment_free(self.estimate.xy, clear, clearance=0.02):
             return False
         yield from self._drive(d - 0.1, chunk=0.1, sense=False)
@@ -1611,9 +1606,7 @@ class Explorer:
             return
         yield from self._turn(-math.pi / 2)
         for _ in range(max(1, round(reach / 0.1))):
-            nxt = self.estimate.xy + 0.1 * np.array(
-                [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
-            )
+            nxt = self._ahead(0.1)
             if not self._segment_free(self.estimate.xy, nxt, clearance=0.02):
                 break
             r, event = self._fire(self.ring, "ring")
@@ -1758,9 +1751,7 @@ class Explorer:
         resid: list[float] = []
         travelled = 0.0
         while travelled < 2 * lead:
-            nxt = self.estimate.xy + 0.05 * np.array(
-                [math.cos(self.estimate.theta), math.sin(self.estimate.theta)]
-            )
+            nxt = self._ahead(0.05)
             if not self._segment_free(self.estimate.xy, nxt, clearance=0.02):
                 return None
             yield from self._drive(0.05, chunk=0.05, sense=False)
