@@ -1396,7 +1396,11 @@ class Explorer:
         """Follow one wall until the next; returns [(start xy, end xy, width)] of openings.
 
         Every position driven through is added to ``track`` with ``wall``. With
-        ``inside``, the side also ends where the robot leaves that rectangle by 0.3 m."""
+        ``inside``, the side also ends where the robot leaves that rectangle by 0.3 m. A step
+        in the wall (something met at the follow distance well before the next wall, the way
+        on blocked) is gone around (:meth:`_step_around`), and the side goes on beside the
+        wall past it, back on the follow line once the wall is in sight where the rectangle
+        puts it (:meth:`_back_to_line`)."""
         opts = self.options
         d, step = opts.follow_distance, 0.1
         right, front = self.ring[RIGHT], self.ring[FRONT]
@@ -1583,7 +1587,7 @@ class Explorer:
         forward = np.array([math.cos(heading), math.sin(heading)])
         here = self.estimate.xy
         past = here + forward * (self.options.robot_radius + 0.2)
-        on = past - space.normal(wall) * -(self._distance_to_wall(space, wall) - d)
+        on = past + space.normal(wall) * (self._distance_to_wall(space, wall) - d)
         if not (self._segment_free(here, past, 0.05) and self._segment_free(past, on, 0.05)):
             return False
         for waypoint in (past, on):
