@@ -137,12 +137,13 @@ def _explore(args: argparse.Namespace) -> int:
     errors = explorer.pose_errors()
     if loaded.truth is not None:
         score = score_map(result, loaded.truth)
-        centre = score.mean_centre_error
+        centre, traced = score.mean_centre_error, score.mean_traced_centre_error
         found = (
             f"rooms {len(score.matched)}/{len(result['rooms'])} matched of "
             f"{loaded.truth.n_rooms} true, doors {len(score.door_matches)}/"
             f"{len(result['passages'])} matched of {loaded.truth.n_doors} true, mean centre "
-            f"error {'n/a' if centre is None else f'{centre:.2f} m'}"
+            f"error {'n/a' if centre is None else f'{centre:.2f} m'} (every room against "
+            f"the one it was mapped in: {'n/a' if traced is None else f'{traced:.2f} m'})"
         )
     else:
         found = f"rooms {len(result['rooms'])}, passages {len(result['passages'])} (no truth)"

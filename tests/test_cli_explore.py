@@ -21,6 +21,9 @@ def test_explore_writes_the_map_and_a_summary(
     assert data["options"]["seed"] == 3 and data["options"]["anchors"] is True
     err = capsys.readouterr().err.strip()
     assert "rooms" in err and "final pose error" in err and "\n" not in err
+    # The one room, matched, is also the room it was mapped in: both errors are the same.
+    matched = err.split("mean centre error ")[1].split(" m")[0]
+    assert f"the one it was mapped in: {matched} m" in err
 
 
 def test_explore_to_stdout_without_correction(capsys: pytest.CaptureFixture[str]) -> None:
