@@ -721,6 +721,7 @@ _RUN_COLUMNS = (
     ("door_recall", "door R", 2),
     ("door_precision", "door P", 2),
     ("mean_centre_error_m", "centre m", 2),
+    ("mean_traced_centre_error_m", "traced m", 2),
     ("final_pose_error_corrected_m", "pose m", 2),
     ("final_pose_error_odom_m", "odom m", 2),
 )

@@ -93,6 +93,10 @@ def test_report_files(pooled: Report) -> None:
     assert rows[0]["finished"] == "true" and float(rows[0]["room_recall"]) == pytest.approx(
         pooled.runs[0].row["room_recall"]
     )
+    # Every run's rooms are traced to the rooms they were mapped in, in the CSV and the tables.
+    traced = pooled.runs[0].row["mean_traced_centre_error_m"]
+    assert traced is not None and float(rows[0]["mean_traced_centre_error_m"]) == traced
+    assert "| traced m |" in md and f"| {traced:.2f} |" in md
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["format"] == "roomgraph.eval/1" and doc["seeds"] == SEEDS
     assert doc["timing_fields"] == list(TIMING_FIELDS)
