@@ -104,6 +104,9 @@ MAX_STEP_DEPTH = 1.5
 MAX_STEPS = 3
 #: Most sides one wall-following loop drives (four make a loop of a well-fitted rectangle).
 MAX_SIDES = 8
+#: How deep inside another mapped space the robot must stand for a wall-following side to
+#: end there: the side went out of an open end (a corridor's) into the space it opens on [m].
+OTHER_SPACE_DEPTH = 0.3
 #: Nearest a fitted side may be and still go unechoed by the beams facing it, as a wall [m].
 OPEN_SIDE_RANGE = 1.5
 #: Most sides of a final fit set aside as seen through (furniture taken for a wall).
@@ -629,6 +632,13 @@ class Explorer:
             if self.state.collided:
                 return
 
+    def _in_other_space(self, space_id: int) -> bool:
+        """Whether the pose estimate stands well inside a mapped space other than
+        ``space_id`` (by :data:`OTHER_SPACE_DEPTH`): spaces do not overlap, so the robot has
+        left ``space_id``."""
+        known = self.map.space_at(self.estimate.xy, margin=OTHER_SPACE_DEPTH)
+        return known is not None and known.id != space_id
+
     def _ahead(self, distance: float) -> FloatArray:
         """The point ``distance`` [m] straight ahead of the pose estimate (mapper frame)."""
         heading = np.array([math.cos(self.estimate.theta), math.sin(self.estimate.theta)])
@@ -1002,6 +1012,9 @@ class Explorer:
             # The wall the robot came in by is known, if unseen: it is the last space's.
             door, into = self._beyond
             unseen = [w for w in unseen if float(space.normal(w) @ into) > -0.7]
+        # A side the sweep looked through (echoes far beyond it: a door in it) is there, and
+        # beyond it is another space; only a side out of range is worth driving toward.
+        unseen = [w for w in unseen if not self._seen_through(space, w)]
         for _ in range(30):
             u, v = self._plan_rng.uniform(-1.0, 1.0, 2) * (half_u, half_v)
             for wall in unseen:  # push toward a wall the fit did not see
@@ -1164,6 +1177,24 @@ class Explorer:
         half_beam = (self.sonar_model.fov or self.sweep[0].fov) / 2
         axes = sweep_axes(square_on_walls(ranges, yaws, half_beam))
         return None if axes is None else pose.theta + axes
+
+    def _seen_through(self, space: Space, wall: str) -> bool:
+        """Whether most beams of the last sweep that face ``wall`` (within 10° of its
+        normal) and echoed at all read at least 0.5 m beyond it: the sweep looked through
+        an opening in it, and the side is where the fit put it."""
+        if self._last_sweep is None:
+            return False
+        ranges, pose = self._last_sweep
+        n = space.normal(wall)
+        _, dist = space.along(wall, pose.xy)
+        facing = [
+            float(r)
+            for spec, r in zip(self.sweep, ranges, strict=True)
+            if abs(wrap_angle(pose.theta + spec.yaw - math.atan2(n[1], n[0]))) <= 0.175
+            and math.isfinite(r)
+        ]
+        beyond = sum(1 for r in facing if r > dist + 0.5)
+        return beyond >= 2 and 2 * beyond > len(facing)
 
     def _open_sides(self, space: Space | None) -> Space | None:
         """``space`` with the walls the last sweep looked through marked as not seen.
@@ -1396,7 +1427,9 @@ class Explorer:
         """Follow one wall until the next; returns [(start xy, end xy, width)] of openings.
 
         Every position driven through is added to ``track`` with ``wall``. With
-        ``inside``, the side also ends where the robot leaves that rectangle by 0.3 m. A step
+        ``inside``, the side also ends where the robot leaves that rectangle by 0.3 m. It
+        ends too, backing out to the end, where it comes into a space already mapped (out of
+        an open end: spaces do not overlap). A step
         in the wall (something met at the follow distance well before the next wall, the way
         on blocked) is gone around (:meth:`_step_around`), and the side goes on beside the
         wall past it, back on the follow line once the wall is in sight where the rectangle
@@ -1419,6 +1452,9 @@ class Explorer:
         travelled = 0.0
         direction = np.array([math.cos(heading), math.sin(heading)])
         detours = steps = 0
+        # Whether the side has been out of every other mapped space: only then does coming
+        # into one end it (a side that starts in one, at an open end, goes on).
+        out_of_others = False
         # Gone around a step, off the follow line; then along the step's side.
         stepped = beside = False
         # Where the rectangle puts the wall at the follow distance, a long side reading is an
@@ -1501,6 +1537,13 @@ class Explorer:
                 break
             if inside is not None and not inside.contains(self.estimate.xy, margin=-0.3):
                 break  # out of the space (through a door)
+            if self._in_other_space(space.id):
+                if out_of_others:
+                    # Out of an open end into a space already mapped: back to the end.
+                    yield from self._drive(-(OTHER_SPACE_DEPTH + 0.3), sense=False)
+                    break
+            else:
+                out_of_others = True
             if firm_ahead and self._distance_to_wall(space, next_name) < d - 0.5:
                 break  # past a wall the fit saw well: the sonar looks through a door ahead
         if len(along) < 2:

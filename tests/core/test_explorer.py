@@ -314,6 +314,85 @@ def test_a_face_longer_than_a_step_is_the_next_wall() -> None:
     assert 1.0 < moved <= MAX_STEP_DEPTH + 0.15
 
 
+def _corridor_ending_in_a_door() -> FloorPlan:
+    # A corridor 8 × 2 m whose west end wall (x = 0) has a 1 m door into a side corridor
+    # 2 × 6 m; the robot starts 1 m from that wall, level with the door.
+    return FloorPlan.from_dict(
+        {
+            "format": "roomgraph.floorplan/1",
+            "name": "a corridor ending in a door",
+            "rooms": [
+                {"id": "south", "x": 4.0, "y": 1.0, "width": 8.0, "height": 2.0, "theta": 0.0},
+                {"id": "west", "x": -1.1, "y": 3.0, "width": 2.0, "height": 6.0, "theta": 0.0},
+            ],
+            "doors": [
+                {"id": "d", "between": ["south", "west"], "x": -0.05, "y": 1.0, "width": 1.0}
+            ],
+            "obstacles": [],
+            "start": {"x": 1.0, "y": 1.0, "theta": 0.0},
+        }
+    )
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_scans_stay_on_this_side_of_a_door_the_first_sweep_looked_through(seed: int) -> None:
+    # The first sweep reads through the door to the side corridor's far wall: the west side
+    # of the first rectangle is unseen but there. A scan position pushed past it, toward
+    # walls out of range, would be in the other corridor, and the first space a mix of both.
+    plan = _corridor_ending_in_a_door()
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=seed))
+    xs = []
+    while (event := explorer.step()) is not None:
+        if event.kind == "phase" and event.data["phase"] != "scan":
+            break
+        xs.append(explorer.state.true.x)
+    assert len(xs) > 10 and min(xs) > 0.25  # never nearer the west wall than the radius
+    explorer.run()
+    score = score_map(explorer.map_dict(), Truth.from_plan(plan))
+    assert score.room_recall == 1.0 and score.room_precision == 1.0
+    assert score.median_centre_error is not None and score.median_centre_error < 0.2
+
+
+def test_a_side_ends_where_an_open_end_leads_into_a_space_already_mapped() -> None:
+    # A corridor (x 0 to 12, y 0 to 2) opens at its east end onto a mapped cross corridor
+    # (x 12.1 to 14.1); a door across it, level with the follow line, leads into a room. The
+    # robot follows the corridor's bottom wall east, 0.6 m from it. It stops at the mouth:
+    # driving on along the line, it went through the door and round the room beyond.
+    plan = FloorPlan.from_dict(
+        {
+            "format": "roomgraph.floorplan/1",
+            "name": "a corridor open onto a cross corridor",
+            "rooms": [
+                {"id": "A", "x": 6.0, "y": 1.0, "width": 12.0, "height": 2.0, "theta": 0.0},
+                {"id": "B", "x": 13.1, "y": 1.0, "width": 2.0, "height": 10.0, "theta": 0.0},
+                {"id": "C", "x": 16.2, "y": 1.0, "width": 4.0, "height": 6.0, "theta": 0.0},
+            ],
+            "doors": [
+                {"id": "ab", "between": ["A", "B"], "x": 12.05, "y": 1.0, "width": 1.9},
+                {"id": "bc", "between": ["B", "C"], "x": 14.15, "y": 0.6, "width": 0.9},
+            ],
+            "obstacles": [],
+            "start": {"x": 8.0, "y": 0.6, "theta": 0.0},
+        }
+    )
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=0))
+    # The mapper frame is the start pose; B is mapped, A is being followed (its east end,
+    # the open mouth, unseen).
+    cross = Space(id=0, x=5.1, y=0.4, theta=0.0, width=2.0, height=10.0)
+    explorer.map = explorer.map.with_space(cross)
+    corridor = Space(
+        id=1,
+        x=-2.0,
+        y=0.4,
+        theta=0.0,
+        width=12.0,
+        height=2.0,
+        supported=(False, True, True, True),
+    )
+    _run_generator(explorer._follow_side(corridor, "bottom", 0.0, [], []))
+    assert 11.0 < explorer.state.true.x < 12.1
+
+
 def test_a_sweep_puts_back_a_robot_lost_by_most_of_a_metre() -> None:
     # After every try at a door failed, the robot sweeps and matches the walls it sees square
     # on to its space's rectangle. A 6 × 4 m room, the robot really at the start (the mapper
