@@ -652,14 +652,20 @@ class Explorer:
         """Whether the robot can drive from ``a`` to ``b`` (mapper frame) without contact.
 
         The simulator's stand-in for a real robot's bumpers and local obstacle avoidance: the
-        disc swept along the true path must keep ``clearance`` from every wall, and both ends
-        must stand in free space.
+        disc swept along the true path must keep ``clearance`` from every wall (or, from a
+        start nearer than that, the start's own), and both ends must stand in free space.
         """
         ends = self._true_of(np.stack([a, b]))
         radius = self.options.robot_radius + clearance
-        if bool(self.world.collides_many(ends, radius).any()):
+        if bool(self.world.collides_many(ends[1:], radius).any()):
             return False
-        return bool(_swept_clear(ends[0], ends[1], self.world.segments, radius))
+        # A start already nearer a wall than that (the robot stopped against a door jamb)
+        # keeps what it has: the robot may drive away or along, never nearer.
+        start = float(self.world.clearance(float(ends[0, 0]), float(ends[0, 1])))
+        if start < self.options.robot_radius:
+            return False
+        swept = min(radius, start - 1e-6)
+        return bool(_swept_clear(ends[0], ends[1], self.world.segments, swept))
 
     def _go_straight(
         self, target: FloatArray, samples: list[tuple[float, FloatArray]] | None = None

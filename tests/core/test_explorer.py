@@ -268,6 +268,21 @@ def test_a_detour_goes_around_an_obstacle_inside_the_space() -> None:
     assert done and 5.2 < x < 8.0 - 0.25
 
 
+def test_a_robot_stopped_against_a_jamb_may_drive_away_from_it_but_not_nearer() -> None:
+    # 1 cm more than its radius from the wall x = 8, above the door: less than the clearance
+    # a path must keep. Every way out was refused, and a wall-following loop begun there
+    # ended each side at once.
+    plan = FloorPlan.from_dict(
+        {**_two_rooms_side_by_side([]).to_dict(), "start": {"x": 7.74, "y": 1.6, "theta": 0.0}}
+    )
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=0))
+    here = np.zeros(2)  # the start, in the mapper frame
+    assert explorer._segment_free(here, np.array([-1.0, 0.0]))  # west, away from it
+    assert explorer._segment_free(here, np.array([-0.5, -0.5]))
+    assert not explorer._segment_free(here, np.array([0.05, 0.0]))  # into it
+    assert not explorer._segment_free(here, np.array([0.0, 0.35]))  # into the top wall
+
+
 def _hall_with_a_cupboard() -> FloorPlan:
     # A 10 × 6 m hall and a side room, joined by a door in the wall x = 10 at y = 4.6; a
     # cupboard 0.7 m deep stands against that wall before the door (y 2.0 to 3.2).
