@@ -102,6 +102,9 @@ MAX_OPEN_WIDTH = 5.0
 STEP_CLEAR = 3.0
 MAX_STEP_DEPTH = 1.5
 MAX_STEPS = 3
+#: Clearance [m] the way to a scan position pushed past an unseen side must keep: a door
+#: leaves the robot less, a corridor running on out of range more.
+SCAN_PUSH_CLEARANCE = 0.4
 #: Most sides one wall-following loop drives (four make a loop of a well-fitted rectangle).
 MAX_SIDES = 8
 #: How deep inside another mapped space the robot must stand for a wall-following side to
@@ -1030,7 +1033,9 @@ class Explorer:
             target = space.pose.apply(np.array([u, v]))
             if self._beyond is not None and float((target - door) @ into) < margin:
                 continue  # never back through the wall the robot came in by
-            if self._segment_free(self.estimate.xy, target, clearance=0.15):
+            # Pushed out past a side, the way there must be wide open: not through a door.
+            clearance = SCAN_PUSH_CLEARANCE if unseen else 0.15
+            if self._segment_free(self.estimate.xy, target, clearance=clearance):
                 return np.asarray(target)
         return None
 

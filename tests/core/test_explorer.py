@@ -408,6 +408,46 @@ def test_a_side_ends_where_an_open_end_leads_into_a_space_already_mapped() -> No
     assert 11.0 < explorer.state.true.x < 12.1
 
 
+def test_a_scan_position_past_an_unseen_side_is_not_reached_through_a_door() -> None:
+    # A 4 × 3 m room whose east side the fit did not see; in that wall, a 1.2 m door into
+    # a second room. Scan positions are pushed 1 m past an unseen side (a corridor running
+    # on out of range), but the way there through the door is too narrow to count.
+    plan = FloorPlan.from_dict(
+        {
+            "format": "roomgraph.floorplan/1",
+            "name": "a room and a door in its unseen side",
+            "rooms": [
+                {"id": "a", "x": 2.0, "y": 1.5, "width": 4.0, "height": 3.0, "theta": 0.0},
+                {"id": "b", "x": 6.05, "y": 1.5, "width": 3.9, "height": 3.0, "theta": 0.0},
+            ],
+            "doors": [{"id": "d", "between": ["a", "b"], "x": 4.05, "y": 1.5, "width": 1.2}],
+            "obstacles": [],
+            "start": {"x": 2.0, "y": 1.5, "theta": 0.0},
+        }
+    )
+    room = Space(
+        id=0, x=0.0, y=0.0, theta=0.0, width=4.0, height=3.0, supported=(False, True, True, True)
+    )
+    beyond = 0
+    for seed in range(10):
+        explorer = Explorer.from_plan(plan, ExploreOptions(seed=seed))
+        for _ in range(5):
+            target = explorer._scan_target(room)
+            beyond += int(target is not None and target[0] > 2.0)
+    assert beyond == 0
+    # Without the door's wall, the same push goes out past the side.
+    plan = FloorPlan.from_dict(
+        {
+            **plan.to_dict(),
+            "rooms": [{"id": "a", "x": 4.0, "y": 1.5, "width": 8.0, "height": 3.0, "theta": 0.0}],
+            "doors": [],
+        }
+    )
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=0))
+    target = explorer._scan_target(room)
+    assert target is not None and target[0] == pytest.approx(3.0)
+
+
 def test_a_sweep_puts_back_a_robot_lost_by_most_of_a_metre() -> None:
     # After every try at a door failed, the robot sweeps and matches the walls it sees square
     # on to its space's rectangle. A 6 × 4 m room, the robot really at the start (the mapper
