@@ -662,13 +662,14 @@ class Explorer:
         radius = self.options.robot_radius + clearance
         if bool(self.world.collides_many(ends[1:], radius).any()):
             return False
+        if _swept_clear(ends[0], ends[1], self.world.segments, radius):
+            return True
         # A start already nearer a wall than that (the robot stopped against a door jamb)
         # keeps what it has: the robot may drive away or along, never nearer.
         start = float(self.world.clearance(float(ends[0, 0]), float(ends[0, 1])))
-        if start < self.options.robot_radius:
+        if start >= radius or start < self.options.robot_radius:
             return False
-        swept = min(radius, start - 1e-6)
-        return bool(_swept_clear(ends[0], ends[1], self.world.segments, swept))
+        return bool(_swept_clear(ends[0], ends[1], self.world.segments, start - 1e-6))
 
     def _go_straight(
         self, target: FloatArray, samples: list[tuple[float, FloatArray]] | None = None

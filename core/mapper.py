@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -281,12 +282,24 @@ class HybridMap:
         others = tuple(p for p in self.passages if p.id != passage.id)
         return replace(self, passages=tuple(sorted((*others, passage), key=lambda p: p.id)))
 
+    @cached_property
+    def _rectangles(self) -> npt.NDArray[np.float64]:
+        """(N, 6) x, y, cos θ, sin θ, half width, half height of every space."""
+        rows = [
+            (s.x, s.y, math.cos(s.theta), math.sin(s.theta), s.width / 2, s.height / 2)
+            for s in self.spaces
+        ]
+        return np.array(rows, dtype=np.float64).reshape(-1, 6)
+
     def space_at(self, point: npt.ArrayLike, margin: float = 0.0) -> Space | None:
         """The first space containing ``point`` (shrunk by ``margin``), if any."""
-        for s in self.spaces:
-            if s.contains(point, margin):
-                return s
-        return None
+        x, y = np.asarray(point, dtype=np.float64).reshape(2)
+        r = self._rectangles
+        dx, dy = x - r[:, 0], y - r[:, 1]
+        u = r[:, 2] * dx + r[:, 3] * dy
+        v = r[:, 2] * dy - r[:, 3] * dx
+        inside = np.flatnonzero((np.abs(u) <= r[:, 4] - margin) & (np.abs(v) <= r[:, 5] - margin))
+        return self.spaces[int(inside[0])] if len(inside) else None
 
     def passage_near(
         self, point: npt.ArrayLike, tolerance: float, exclude_origin: int | None = None
