@@ -177,6 +177,26 @@ def test_routes_go_through_explored_passages() -> None:
         m.space(9)
 
 
+def test_the_space_at_a_point_is_the_first_whose_shrunk_rectangle_holds_it() -> None:
+    # Turned rectangles, one overlapping another: the answer is the first space (by id)
+    # whose rectangle, shrunk by the margin, holds the point, as each space's own test says.
+    m = HybridMap()
+    m = m.with_space(Space(0, 0.0, 0.0, 0.3, 4.0, 2.0))
+    m = m.with_space(Space(1, 1.5, 0.5, -0.2, 3.0, 3.0))
+    m = m.with_space(Space(2, 10.0, -4.0, 0.7, 1.0, 6.0))
+    assert HybridMap().space_at((0.0, 0.0)) is None
+    rng = np.random.default_rng(3)
+    points = np.column_stack(
+        [rng.uniform(-3, 12, 400), rng.uniform(-8, 3, 400), rng.uniform(-0.5, 0.8, 400)]
+    )
+    for x, y, margin in points.tolist():
+        first = next((s for s in m.spaces if s.contains((x, y), margin)), None)
+        assert m.space_at((x, y), margin) == first
+    assert m.space_at((1.0, 0.2)) == m.space(0)  # in both: the first
+    assert m.space_at((2.7, 0.6)) == m.space(1)  # outside space 0's turned rectangle
+    assert m.space_at((2.7, 0.6), margin=0.5) is None
+
+
 def test_a_map_seen_through_a_quarter_turn_keeps_its_walls() -> None:
     space = Space(0, 2.0, 1.0, 0.1, 6.0, 4.0, supported=(True, False, True, True))
     door = place_passage(space, 0, "right", 0.5, 0.9, True)
