@@ -1196,6 +1196,15 @@ class Explorer:
         an opening in it, and the side is where the fit put it."""
         if self._last_sweep is None:
             return False
+        readings, dist = self._facing(space, wall)
+        facing = [r for r in readings if math.isfinite(r)]
+        beyond = sum(1 for r in facing if r > dist + 0.5)
+        return beyond >= 2 and 2 * beyond > len(facing)
+
+    def _facing(self, space: Space, wall: str) -> tuple[list[float], float]:
+        """The last sweep's ranges on beams within 10° of ``wall``'s normal (``inf`` for no
+        echo), and the distance from where it was taken to that wall [m]."""
+        assert self._last_sweep is not None
         ranges, pose = self._last_sweep
         n = space.normal(wall)
         _, dist = space.along(wall, pose.xy)
@@ -1203,10 +1212,8 @@ class Explorer:
             float(r)
             for spec, r in zip(self.sweep, ranges, strict=True)
             if abs(wrap_angle(pose.theta + spec.yaw - math.atan2(n[1], n[0]))) <= 0.175
-            and math.isfinite(r)
         ]
-        beyond = sum(1 for r in facing if r > dist + 0.5)
-        return beyond >= 2 and 2 * beyond > len(facing)
+        return facing, dist
 
     def _open_sides(self, space: Space | None) -> Space | None:
         """``space`` with the walls the last sweep looked through marked as not seen.
@@ -1218,16 +1225,9 @@ class Explorer:
         """
         if space is None or self._last_sweep is None:
             return space
-        ranges, pose = self._last_sweep
         supported = list(space.supported)
         for k, wall in enumerate(WALLS):
-            n = space.normal(wall)
-            _, dist = space.along(wall, pose.xy)
-            facing = [
-                float(r)
-                for spec, r in zip(self.sweep, ranges, strict=True)
-                if abs(wrap_angle(pose.theta + spec.yaw - math.atan2(n[1], n[0]))) <= 0.175
-            ]
+            facing, dist = self._facing(space, wall)
             seen = sum(1 for r in facing if abs(r - dist) < 0.3)
             beyond = sum(1 for r in facing if not r < dist + 0.5)
             if dist < OPEN_SIDE_RANGE and beyond >= 3 and beyond > 2 * seen:
