@@ -1441,11 +1441,11 @@ class Explorer:
         Every position driven through is added to ``track`` with ``wall``. With
         ``inside``, the side also ends where the robot leaves that rectangle by 0.3 m. It
         ends too, backing out to the end, where it comes into a space already mapped (out of
-        an open end: spaces do not overlap). A step
-        in the wall (something met at the follow distance well before the next wall, the way
-        on blocked) is gone around (:meth:`_step_around`), and the side goes on beside the
-        wall past it, back on the follow line once the wall is in sight where the rectangle
-        puts it (:meth:`_back_to_line`)."""
+        an open end: spaces do not overlap). A step in the wall (something met at the follow
+        distance well before the next wall, the way on blocked) is gone around
+        (:meth:`_step_around`), and the side goes on beside the wall past it, back on the
+        follow line once the wall is in sight where the rectangle puts it
+        (:meth:`_back_to_line`)."""
         opts = self.options
         d, step = opts.follow_distance, 0.1
         right, front = self.ring[RIGHT], self.ring[FRONT]
