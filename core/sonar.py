@@ -31,7 +31,9 @@ As robot software does, every range becomes a point **on the beam axis** at that
 (:attr:`SonarReading.point`): a wall seen obliquely lands on the arc of width ``fov``, not on
 the wall. Every random draw comes from the ``numpy.random.Generator`` passed in, four per
 sonar and firing whatever echoes, so the same seed gives the same readings bit for bit. The
-geometry runs compiled (numba): a 24-sonar firing in a 23-room floor takes about 0.2 ms.
+geometry runs compiled (numba) and looks only at what lies within the ring's reach, nearest
+first (``benchmarks/bench_sonar_speed.py``: a six-sonar firing takes 0.3 ms, a 72-beam sweep
+under 1 ms, whatever the size of the floor).
 
 Tuning against real sonar
 -------------------------
@@ -752,6 +754,38 @@ def _visible(
 
 
 @njit(cache=True, nogil=True)
+def _segment_distance(x: float, y: float, segment: FloatArray) -> float:  # pragma: no cover
+    """Distance from (x, y) to the nearest point of one (2, 2) segment."""
+    px, py = segment[0, 0], segment[0, 1]
+    ex, ey = segment[1, 0] - px, segment[1, 1] - py
+    len2 = ex * ex + ey * ey
+    s = 0.0 if len2 <= 0.0 else min(1.0, max(0.0, ((x - px) * ex + (y - py) * ey) / len2))
+    return math.hypot(px + s * ex - x, py + s * ey - y)
+
+
+@njit(cache=True, nogil=True)
+def _nearest_visible(
+    ox: float,
+    oy: float,
+    cand_d: FloatArray,
+    cand_x: FloatArray,
+    cand_y: FloatArray,
+    n: int,
+    below: float,
+    segments: FloatArray,
+) -> float:  # pragma: no cover - compiled
+    """The distance of the nearest of the first ``n`` candidates nearer than ``below`` that
+    the origin sees (inf if none); ties go to the earlier candidate."""
+    order = np.argsort(cand_d[:n], kind="mergesort")
+    for i in order:
+        if cand_d[i] >= below:
+            break
+        if _visible(ox, oy, cand_x[i], cand_y[i], segments):
+            return float(cand_d[i])
+    return np.inf
+
+
+@njit(cache=True, nogil=True)
 def _first_hit(
     ox: float, oy: float, dx: float, dy: float, segments: FloatArray
 ) -> tuple[float, int]:  # pragma: no cover - compiled
@@ -823,11 +857,11 @@ def _echo_kernel(
     diffuse_half: FloatArray,
     diffuse_reach: FloatArray,
     diffuse_cos: float,
-    segments: FloatArray,
-    concave: FloatArray,
-    bisector: FloatArray,
-    half_angle: FloatArray,
-    convex: FloatArray,
+    all_segments: FloatArray,
+    all_concave: FloatArray,
+    all_bisector: FloatArray,
+    all_half_angle: FloatArray,
+    all_convex: FloatArray,
     best: FloatArray,
     kind: npt.NDArray[np.int64],
 ) -> None:  # pragma: no cover - compiled
@@ -835,10 +869,39 @@ def _echo_kernel(
 
     A beam with none of them and ``multipath_on`` gets the two-bounce phantom range instead.
     """
+    # Candidates of one kind of target for one beam: distance and point. Only the nearest
+    # visible one counts, so sight lines are checked nearest first, until one is clear.
+    # Only what lies within the farthest reach of the ring's origins can echo, or stand
+    # between an origin and an echo (the phantom's second leg may go farther: it takes all).
+    if origins.shape[0] == 0:
+        return
+    cx, cy = origins[:, 0].mean(), origins[:, 1].mean()
+    spread = 0.0
+    for k in range(origins.shape[0]):
+        spread = max(spread, math.hypot(origins[k, 0] - cx, origins[k, 1] - cy))
+    far = max(reach.max(), edge_reach.max(), diffuse_reach.max()) + spread + 0.5
+    keep = np.empty(all_segments.shape[0], dtype=np.bool_)
+    for m in range(all_segments.shape[0]):
+        keep[m] = _segment_distance(cx, cy, all_segments[m]) <= far
+    segments = all_segments[np.flatnonzero(keep)]
+    near_c = np.flatnonzero(np.hypot(all_concave[:, 0] - cx, all_concave[:, 1] - cy) <= far)
+    concave, bisector, half_angle = (
+        all_concave[near_c],
+        all_bisector[near_c],
+        all_half_angle[near_c],
+    )
+    convex = all_convex[
+        np.flatnonzero(np.hypot(all_convex[:, 0] - cx, all_convex[:, 1] - cy) <= far)
+    ]
+    size = max(segments.shape[0], concave.shape[0], convex.shape[0], 1)
+    cand_d = np.empty(size)
+    cand_x = np.empty(size)
+    cand_y = np.empty(size)
     for k in range(origins.shape[0]):
         ox, oy, axis = origins[k, 0], origins[k, 1], axes[k]
         r_best = np.inf
         what = 0
+        n = 0
         for m in range(segments.shape[0]):
             px, py = segments[m, 0, 0], segments[m, 0, 1]
             ex, ey = segments[m, 1, 0] - px, segments[m, 1, 1] - py
@@ -850,14 +913,17 @@ def _echo_kernel(
                 continue
             fx, fy = px + s * ex, py + s * ey
             d = math.hypot(fx - ox, fy - oy)
-            if d <= 1e-9 or d > reach[k] or d >= r_best:
+            if d <= 1e-9 or d > reach[k]:
                 continue
             if _off(math.atan2(fy - oy, fx - ox), axis) > crit[k]:
                 continue
-            if _visible(ox, oy, fx, fy, segments):
-                r_best = d
-                what = 1
+            cand_d[n], cand_x[n], cand_y[n] = d, fx, fy
+            n += 1
+        d = _nearest_visible(ox, oy, cand_d, cand_x, cand_y, n, r_best, segments)
+        if d < r_best:
+            r_best, what = d, 1
         if corners_on:
+            n = 0
             for c in range(concave.shape[0]):
                 cx, cy = concave[c, 0], concave[c, 1]
                 d = math.hypot(cx - ox, cy - oy)
@@ -868,10 +934,13 @@ def _echo_kernel(
                     continue
                 if _off(bearing + math.pi, bisector[c]) > half_angle[c] + 1e-9:
                     continue
-                if _visible(ox, oy, cx, cy, segments):
-                    r_best = d
-                    what = 2
+                cand_d[n], cand_x[n], cand_y[n] = d, cx, cy
+                n += 1
+            d = _nearest_visible(ox, oy, cand_d, cand_x, cand_y, n, r_best, segments)
+            if d < r_best:
+                r_best, what = d, 2
         if edge_on[k]:
+            n = 0
             for q in range(convex.shape[0]):
                 cx, cy = convex[q, 0], convex[q, 1]
                 d = math.hypot(cx - ox, cy - oy)
@@ -879,13 +948,16 @@ def _echo_kernel(
                     continue
                 if _off(math.atan2(cy - oy, cx - ox), axis) > edge_half[k]:
                     continue
-                if _visible(ox, oy, cx, cy, segments):
-                    r_best = d
-                    what = 3
+                cand_d[n], cand_x[n], cand_y[n] = d, cx, cy
+                n += 1
+            d = _nearest_visible(ox, oy, cand_d, cand_x, cand_y, n, r_best, segments)
+            if d < r_best:
+                r_best, what = d, 3
         if diffuse_on[k]:
             h = diffuse_half[k]
             c1, s1 = math.cos(axis - h), math.sin(axis - h)
             c2, s2 = math.cos(axis + h), math.sin(axis + h)
+            n = 0
             for m in range(segments.shape[0]):
                 px, py = segments[m, 0, 0], segments[m, 0, 1]
                 ex, ey = segments[m, 1, 0] - px, segments[m, 1, 1] - py
@@ -908,11 +980,13 @@ def _echo_kernel(
                 # Backscatter fades with incidence: cos(incidence) = perpendicular / range.
                 if abs(wx * ey - wy * ex) < diffuse_cos * d * math.sqrt(len2):
                     continue
-                if _visible(ox, oy, fx, fy, segments):
-                    r_best = d
-                    what = 5
+                cand_d[n], cand_x[n], cand_y[n] = d, fx, fy
+                n += 1
+            d = _nearest_visible(ox, oy, cand_d, cand_x, cand_y, n, r_best, segments)
+            if d < r_best:
+                r_best, what = d, 5
         if what == 0 and multipath_on[k]:
-            r_best = _two_bounce(ox, oy, axis, segments)
+            r_best = _two_bounce(ox, oy, axis, all_segments)
             if r_best < np.inf:
                 what = 4
         best[k] = r_best

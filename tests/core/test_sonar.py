@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -135,6 +136,35 @@ def test_nearest_target_wins() -> None:
     )
     assert fire(hidden, Pose2(0.0, 0.0, math.pi / 2)).range == pytest.approx(1.0)
     assert fire(hidden, Pose2(0.0, 2.0, math.pi / 2)).range == pytest.approx(1.0)
+
+
+def test_walls_beyond_every_sonars_reach_change_no_reading() -> None:
+    # The echo search only looks at what lies within the ring's reach; a copy of the whole
+    # floor 200 m away (walls, corners, edges) must leave every reading bit for bit alone.
+    world = World.from_plan(builtin_plan("large_floor"))
+    far = np.array([200.0, 0.0])
+    doubled = dataclasses.replace(
+        world,
+        segments=np.concatenate([world.segments, world.segments + far]),
+        concave=np.concatenate([world.concave, world.concave + far]),
+        concave_bisector=np.concatenate([world.concave_bisector] * 2),
+        concave_half_angle=np.concatenate([world.concave_half_angle] * 2),
+        convex=np.concatenate([world.convex, world.convex + far]),
+    )
+    rng = np.random.default_rng(3)
+    x0, y0, x1, y1 = world.bounds()
+    poses = [Pose2(*rng.uniform((x0, y0, -3.0), (x1, y1, 3.0))) for _ in range(60)]
+    for ring in (six_sonar_ring(), p3dx_ring(), rotating_sonar()):
+        for k, pose in enumerate(poses):
+            a = simulate_scan(world, pose, ring, np.random.default_rng(k)).ranges
+            b = simulate_scan(doubled, pose, ring, np.random.default_rng(k)).ranges
+            assert a.tobytes() == b.tobytes(), (pose, a, b)
+    # … and the readings there are the same as here, seen from the same place 200 m away.
+    for k, pose in enumerate(poses):
+        here = simulate_scan(doubled, pose, six_sonar_ring(), np.random.default_rng(k)).ranges
+        there = Pose2(pose.x + 200.0, pose.y, pose.theta)
+        away = simulate_scan(doubled, there, six_sonar_ring(), np.random.default_rng(k)).ranges
+        np.testing.assert_allclose(away, here, atol=1e-9)
 
 
 def test_range_limits() -> None:
