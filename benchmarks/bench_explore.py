@@ -11,7 +11,8 @@ three tables:
    the map with neither anchors nor correction, anchors only (the paper's own simulation),
    and both. ``centre`` is over the rooms matched to the truth (IoU ≥ 0.5), so a poor map
    scores few, good matches; ``traced`` is over every room mapped, each against the true room
-   the robot was in while mapping it;
+   the robot was in while mapping it; ``rooms`` is how many were mapped (of 7): a robot
+   lost early maps only the rooms near its start, whose errors are small;
 3. pose error against distance travelled on ``large_floor``: odometry vs corrected.
 """
 
@@ -86,7 +87,7 @@ def main() -> None:
     print("   odometry errors (noise 1) and at a half and a quarter of them")
     print(
         f"{'noise':>5} {'variant':28} {'centre m':>9} {'traced m':>9} {'roomR':>6} {'doorR':>6} "
-        f"{'final pose m':>13} {'odometry m':>11}"
+        f"{'final pose m':>13} {'odometry m':>11} {'rooms':>6}"
     )
     for noise, (label, opts) in itertools.product(
         (1.0, 0.5, 0.25),
@@ -96,14 +97,16 @@ def main() -> None:
             ("anchors and correction", {"anchors": True, "pose_correction": True}),
         ),
     ):
-        scores = [run("paper_floor", seed, odometry_noise=noise, **opts)[1] for seed in range(10)]
+        runs = [run("paper_floor", seed, odometry_noise=noise, **opts) for seed in range(10)]
+        scores = [r[1] for r in runs]
         print(
             f"{noise:5.2f} {label:28} {mean([s.mean_centre_error for s in scores]):9.2f} "
             f"{mean([s.mean_traced_centre_error for s in scores]):9.2f} "
             f"{mean([s.room_recall for s in scores]):6.2f} "
             f"{mean([s.door_recall for s in scores]):6.2f} "
             f"{mean([s.final_pose_error_corrected for s in scores]):13.2f} "
-            f"{mean([s.final_pose_error_odom for s in scores]):11.2f}"
+            f"{mean([s.final_pose_error_odom for s in scores]):11.2f} "
+            f"{mean([len(r[0]['rooms']) for r in runs]):6.1f}"
         )
 
     print("\n3. Pose error against distance on large_floor (seed 0, 10 m bins)")
