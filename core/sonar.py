@@ -869,30 +869,30 @@ def _echo_kernel(
 
     A beam with none of them and ``multipath_on`` gets the two-bounce phantom range instead.
     """
-    # Candidates of one kind of target for one beam: distance and point. Only the nearest
-    # visible one counts, so sight lines are checked nearest first, until one is clear.
-    # Only what lies within the farthest reach of the ring's origins can echo, or stand
-    # between an origin and an echo (the phantom's second leg may go farther: it takes all).
     if origins.shape[0] == 0:
         return
-    cx, cy = origins[:, 0].mean(), origins[:, 1].mean()
+    # Only what lies within the farthest reach of the ring's origins can echo, or stand
+    # between an origin and an echo (the phantom's second leg may go farther: it takes all).
+    mx, my = origins[:, 0].mean(), origins[:, 1].mean()
     spread = 0.0
     for k in range(origins.shape[0]):
-        spread = max(spread, math.hypot(origins[k, 0] - cx, origins[k, 1] - cy))
+        spread = max(spread, math.hypot(origins[k, 0] - mx, origins[k, 1] - my))
     far = max(reach.max(), edge_reach.max(), diffuse_reach.max()) + spread + 0.5
     keep = np.empty(all_segments.shape[0], dtype=np.bool_)
     for m in range(all_segments.shape[0]):
-        keep[m] = _segment_distance(cx, cy, all_segments[m]) <= far
+        keep[m] = _segment_distance(mx, my, all_segments[m]) <= far
     segments = all_segments[np.flatnonzero(keep)]
-    near_c = np.flatnonzero(np.hypot(all_concave[:, 0] - cx, all_concave[:, 1] - cy) <= far)
+    near_c = np.flatnonzero(np.hypot(all_concave[:, 0] - mx, all_concave[:, 1] - my) <= far)
     concave, bisector, half_angle = (
         all_concave[near_c],
         all_bisector[near_c],
         all_half_angle[near_c],
     )
     convex = all_convex[
-        np.flatnonzero(np.hypot(all_convex[:, 0] - cx, all_convex[:, 1] - cy) <= far)
+        np.flatnonzero(np.hypot(all_convex[:, 0] - mx, all_convex[:, 1] - my) <= far)
     ]
+    # Candidates of one kind of target for one beam: distance and point. Only the nearest
+    # visible one counts, so sight lines are checked nearest first, until one is clear.
     size = max(segments.shape[0], concave.shape[0], convex.shape[0], 1)
     cand_d = np.empty(size)
     cand_x = np.empty(size)
