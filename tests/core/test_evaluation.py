@@ -4,14 +4,16 @@ error rows; occupancy-map worlds and their truth; bad arguments."""
 from __future__ import annotations
 
 import csv
+import importlib.util
 import json
 import os
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
 
-from core import evaluation
 from core.evaluation import (
     ROW_FIELDS,
     TIMING_FIELDS,
@@ -25,7 +27,8 @@ from core.evaluation import (
 
 WORLDS = ["empty_room", "cluttered"]
 SEEDS = 2
-IPA = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "ipa"
+ROOT = Path(__file__).resolve().parents[2]
+IPA = ROOT.parent / "shared" / "data" / "ipa"
 SVG = "{http://www.w3.org/2000/svg}"
 
 
@@ -68,11 +71,31 @@ def test_runs_are_deterministic_in_this_process(pooled: Report) -> None:
     assert again.metrics(timings=False) == pooled.runs[3].metrics(timings=False)
 
 
+def _eval_cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    """``roomgraph eval …`` in a child process, as a user runs it.
+
+    Dask's client and cluster leave threads and exit handlers in the process that used them;
+    run here, they would share the test session's interpreter, and its exit with them.
+    """
+    if importlib.util.find_spec("distributed") is None:  # found, not imported here
+        pytest.skip("the Dask distributed package is not installed")
+    argv = [sys.executable, "-m", "server.cli", "eval", *args]
+    return subprocess.run(
+        argv, cwd=ROOT, capture_output=True, text=True, timeout=timeout, check=False
+    )
+
+
 def test_dask_local_cluster_gives_the_same_metrics(pooled: Report, tmp_path: Path) -> None:
-    pytest.importorskip("distributed", reason="the Dask distributed package is not installed")
-    dasked = evaluate(WORLDS, seeds=SEEDS, workers=2, cluster="local", out_dir=tmp_path)
-    assert dasked.backend == "a local Dask cluster (2 workers)"
-    assert dasked.rows(timings=False) == pooled.rows(timings=False)
+    out = tmp_path / "dask"
+    done = _eval_cli(
+        *WORLDS, "--seeds", str(SEEDS), "--workers", "2", "--cluster", "local", "--out", str(out)
+    )
+    assert done.returncode == 0, done.stderr
+    assert "on a local Dask cluster (2 workers), 0 failed" in done.stderr
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["backend"] == "a local Dask cluster (2 workers)"
+    fields = [f for f in ROW_FIELDS if f not in TIMING_FIELDS]
+    assert [{k: r[k] for k in fields} for r in doc["runs"]] == pooled.rows(timings=False)
 
 
 def test_report_files(pooled: Report) -> None:
@@ -197,13 +220,22 @@ def test_out_dir_that_is_a_file(tmp_path: Path) -> None:
         evaluate(["empty_room"], seeds=1, workers=1, out_dir=target)
 
 
-def test_unreachable_scheduler(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    pytest.importorskip("distributed", reason="the Dask distributed package is not installed")
-    monkeypatch.setattr(evaluation, "CONNECT_TIMEOUT", 0.5)
-    with pytest.raises(
-        ValueError, match=r"cannot connect to the Dask scheduler at tcp://127\.0\.0\.1:9"
-    ):
-        evaluate(["empty_room"], seeds=1, cluster="tcp://127.0.0.1:9", out_dir=tmp_path)
+def test_unreachable_scheduler(tmp_path: Path) -> None:
+    out = tmp_path / "report"
+    done = _eval_cli(
+        "empty_room",
+        "--seeds",
+        "1",
+        "--cluster",
+        "tcp://127.0.0.1:9",
+        "--out",
+        str(out),
+        timeout=120,
+    )
+    assert done.returncode == 2
+    assert "cannot connect to the Dask scheduler at tcp://127.0.0.1:9" in done.stderr
+    assert "Traceback" not in done.stderr
+    assert not out.exists()  # nothing half-written
 
 
 # --------------------------------------------------------------------------------------------
