@@ -33,7 +33,7 @@ import math
 from collections import deque
 from collections.abc import Generator, Iterator
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -105,6 +105,12 @@ MAX_STEPS = 3
 #: Clearance [m] the way to a scan position pushed past an unseen side must keep: a door
 #: leaves the robot less, a corridor running on out of range more.
 SCAN_PUSH_CLEARANCE = 0.4
+#: Farthest inside the refitted wall a corner opening (:attr:`SideOpening.corner`) may be
+#: seen from [m]: beside a step gone around at the wall's end.
+CORNER_DEPTH = 2.0
+#: … and at least half of a corner opening's readings must be this much longer than the
+#: follow distance (or have no echo) [m]: a corridor's far wall, not a wall behind furniture.
+CORNER_CLEAR = 2.0
 #: Most sides one wall-following loop drives (four make a loop of a well-fitted rectangle).
 MAX_SIDES = 8
 #: How deep inside another mapped space the robot must stand for a wall-following side to
@@ -122,6 +128,18 @@ MAX_PAIRED_FIX = 1.0
 #: and the most the learned scale may differ from 1 (a Pioneer's wheels are a few % off).
 SCALE_PRIOR = 20.0
 MAX_SCALE_ERROR = 0.05
+
+
+class SideOpening(NamedTuple):
+    """An opening seen by the side sonar while following one wall of a space."""
+
+    wall: str  # the wall followed when it was seen
+    xy: FloatArray  # its centre, in the mapper's frame [m]
+    width: float  # its width along the wall, with the beam's footprint [m]
+    #: Wider than a door and running on to where the side began or ended: the wall was not
+    #: there from one end on (a corridor leaving at the corner). Taken for a passage only
+    #: in a space with no other way on.
+    corner: bool = False
 
 
 @dataclass(frozen=True)
@@ -1110,18 +1128,8 @@ class Explorer:
 
         # Openings become passages, placed on the refitted rectangle, on the wall that was
         # being followed when the side sonar saw them.
-        found: list[tuple[str, float, float]] = []
-        d = self.options.follow_distance
-        for w, centre_xy, width in openings:
-            offset, dist = space.along(w, centre_xy)
-            if abs(dist - d) >= 0.4 or abs(offset) > space.wall_length(w) / 2:
-                continue  # not where the refitted wall is: seen from a wall that was not one
-            # The same opening seen twice (a wall driven again after a detour): keep one.
-            twin = next((f for f in found if f[0] == w and abs(f[1] - offset) < 0.5), None)
-            if twin is None:
-                found.append((w, offset, width))
-            elif width > twin[2]:
-                found[found.index(twin)] = (w, offset, width)
+        found = self._on_walls(space, [o for o in openings if not o.corner])
+        corners = self._on_walls(space, [o for o in openings if o.corner])
 
         if entry is not None:
             entry_xy = entry.xy
@@ -1136,6 +1144,13 @@ class Explorer:
                     best = (d, w, offset, width)
             if best is not None:
                 found.remove(best[1:])
+            # A corner opening the robot came in through leads back to the parent.
+            corners = [
+                c
+                for c in corners
+                if c[0] != facing
+                or np.hypot(*(space.wall_point(c[0], c[1]) - entry_xy)) > max(1.5, c[2] / 2)
+            ]
             if self.options.anchors:
                 if best is not None:
                     seen = space.wall_point(best[1], best[2])
@@ -1163,6 +1178,10 @@ class Explorer:
             self.map = self.map.with_passage(replace(entry, dest=space_id))
             yield self._event("passage_found", {"passage": self._passage_dict(entry.id)})
 
+        if not found:
+            # No door out: a corridor leaving at a corner (its side wall simply ends) is the
+            # only way on. Elsewhere such an opening is more often a wall out of sight.
+            found = corners
         for w, offset, width in found:
             xy = space.wall_point(w, offset)
             known = self.map.passage_near(xy, 0.6, exclude_origin=space_id)
@@ -1178,6 +1197,34 @@ class Explorer:
                 self._queue.append(p.id)
             yield self._event("passage_found", {"passage": self._passage_dict(p.id)})
         return None
+
+    def _on_walls(
+        self, space: Space, openings: list[SideOpening]
+    ) -> list[tuple[str, float, float]]:
+        """``openings`` placed on the walls of ``space``, the refitted rectangle: (wall,
+        offset along it, width), one for each opening seen where the wall is."""
+        found: list[tuple[str, float, float]] = []
+        d = self.options.follow_distance
+        for w, centre_xy, width, corner in openings:
+            offset, dist = space.along(w, centre_xy)
+            # A corner opening may be seen from beside a wall's end gone around, farther in.
+            if not -0.4 < dist - d < (CORNER_DEPTH if corner else 0.4):
+                continue  # not where the refitted wall is: seen from a wall that was not one
+            half = space.wall_length(w) / 2
+            if abs(offset) > half:
+                continue
+            if corner:
+                # Open on to the corner: the side ended a follow distance short of it.
+                lo, hi = offset - width / 2, offset + width / 2
+                lo, hi = (lo, half) if half - hi < lo + half else (-half, hi)
+                offset, width = (lo + hi) / 2, hi - lo
+            # The same opening seen twice (a wall driven again after a detour): keep one.
+            twin = next((f for f in found if f[0] == w and abs(f[1] - offset) < 0.5), None)
+            if twin is None:
+                found.append((w, offset, width))
+            elif width > twin[2]:
+                found[found.index(twin)] = (w, offset, width)
+        return found
 
     def _sweep_axes(self) -> float | None:
         """The orientation of the walls the last sweep saw square on [rad], or None when
@@ -1332,8 +1379,8 @@ class Explorer:
         return True
 
     def _turn_to_axes(
-        self, space: Space, parallel: float, openings: list[Opening]
-    ) -> Generator[Event, None, tuple[Space, list[Opening]]]:
+        self, space: Space, parallel: float, openings: list[SideOpening]
+    ) -> Generator[Event, None, tuple[Space, list[SideOpening]]]:
         """Turn a space's final rectangle onto the shared axes ``parallel`` [rad] (modulo a
         quarter turn), and with it, about the rectangle's centre, the openings seen in it and
         the robot's pose: the anchored map's spaces are parallel, and what the robot believes
@@ -1349,7 +1396,7 @@ class Explorer:
         before = self.estimate
         xy = turn @ (before.xy - about) + about
         self.estimate = Pose2(float(xy[0]), float(xy[1]), before.theta - delta)
-        turned = [(w, turn @ (o - about) + about, width) for w, o, width in openings]
+        turned = [o._replace(xy=turn @ (o.xy - about) + about) for o in openings]
         yield self._correction_event(before, "space turned onto the shared axes")
         return replace(space, theta=space.theta - delta), turned
 
@@ -1365,7 +1412,7 @@ class Explorer:
         space_id: int,
         reference: float,
         span_deg: float = 3.0,
-    ) -> Generator[Event, None, list[Opening]]:
+    ) -> Generator[Event, None, list[SideOpening]]:
         """Drive around ``space`` with the wall on the right; collect openings.
 
         A wall follower, not a path through the fitted rectangle: each side is driven until
@@ -1379,11 +1426,10 @@ class Explorer:
 
         The refits turn at most ``span_deg`` from ``reference``, as the space's final fit.
 
-        Returns (as the generator's value) a list of (wall, centre in the mapper's frame,
-        width) for every opening seen.
+        Returns (as the generator's value) every opening seen.
         """
         d = self.options.follow_distance
-        openings: list[Opening] = []
+        openings: list[SideOpening] = []
         sides = ["bottom", "right", "top", "left"]  # wall on the right, driving CCW
         inner = [(-1, -1), (1, -1), (1, 1), (-1, 1)]  # start corner of each side
         hu, hv = max(space.width / 2 - d, 0.05), max(space.height / 2 - d, 0.05)
@@ -1401,8 +1447,8 @@ class Explorer:
             # has gone through a door, and ends there.
             inside = space if k >= 4 else None
             found = yield from self._follow_side(space, wall, heading, points, track, inside)
-            for start, end, width in found:
-                openings.append((wall, (start + end) / 2, width))
+            for start, end, width, corner in found:
+                openings.append(SideOpening(wall, (start + end) / 2, width, corner))
             if k >= 3:
                 space = self._fit(points, space_id, near=reference, span_deg=span_deg) or space
                 if all(self._followed(space, w, track) >= 0.6 for w in sides):
@@ -1435,8 +1481,9 @@ class Explorer:
         points: list[FloatArray],
         track: list[tuple[str, FloatArray]],
         inside: Space | None = None,
-    ) -> Generator[Event, None, list[tuple[FloatArray, FloatArray, float]]]:
-        """Follow one wall until the next; returns [(start xy, end xy, width)] of openings.
+    ) -> Generator[Event, None, list[tuple[FloatArray, FloatArray, float, bool]]]:
+        """Follow one wall until the next; returns [(start xy, end xy, width, corner)] of
+        openings (``corner``: see :attr:`SideOpening.corner`).
 
         Every position driven through is added to ``track`` with ``wall``. With
         ``inside``, the side also ends where the robot leaves that rectangle by 0.3 m. It
@@ -1581,14 +1628,27 @@ class Explorer:
             # The beam sees the jambs before and after the opening: widen by its footprint.
             start = positions[idx[np.argmin(np.abs(s[idx] - o.start))]]
             end = positions[idx[np.argmin(np.abs(s[idx] - o.end))]]
+            corner = False
             if o.width > MAX_DOOR_WIDTH:
                 # Wider than any door: an open side into more of the space (an L-shaped
                 # room, a corridor's branch) when the wall was seen on both sides of it;
-                # from one end of the side on, the wall was simply not there.
-                bounded = o.start > s[idx][0] + 0.15 and o.end < s[idx][-1] - 0.15
-                if not (bounded and o.width <= MAX_OPEN_WIDTH):
+                # from one end of the side on, the wall was simply not there, or a
+                # corridor leaves at the corner (kept aside for a space with no other exit).
+                if o.width > MAX_OPEN_WIDTH:
                     continue
-            out.append((start, end, o.width + beam))
+                after = o.start > s[idx][0] + 0.15
+                before = o.end < s[idx][-1] - 0.15
+                if not (after or before):
+                    continue
+                corner = not (after and before)
+                if corner:
+                    # A corridor leaving at the corner is seen deep; a wall a little farther
+                    # than the follow distance (past furniture gone around) is no way on.
+                    inside = (s[idx] >= o.start) & (s[idx] <= o.end)
+                    seen = np.asarray(ranges)[idx][inside]
+                    if np.mean(~(seen <= target + CORNER_CLEAR)) < 0.5:  # NaN, inf: deep
+                        continue
+            out.append((start, end, o.width + beam, corner))
         return out
 
     def _step_around(

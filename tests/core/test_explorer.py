@@ -508,6 +508,36 @@ def test_an_open_side_wider_than_any_door_is_a_passage_into_the_rest_of_the_spac
         assert widths[-1] == pytest.approx(3.0, abs=0.2), widths
 
 
+def test_a_room_with_no_door_but_a_corridor_leaving_at_its_corner_is_left_through_it() -> None:
+    # A 5 m room whose top wall is open over its first 3.5 m, onto a corridor running past
+    # it. Followed into the corner, the opening has no wall beyond it on that side: wider
+    # than a door, it could be a wall out of sight, but the side sonar sees deep into the
+    # corridor, and the room has no other way out. The side ended a follow distance short
+    # of the corner: the opening runs on to it. Measured, seeds 0-3: both spaces matched,
+    # the opening 3.50-3.53 m wide. Dropping such openings mapped the room alone.
+    plan = FloorPlan.from_dict(
+        {
+            "format": "roomgraph.floorplan/1",
+            "name": "a room open at its corner onto a corridor",
+            "rooms": [
+                {"id": "a", "x": 2.5, "y": 2.5, "width": 5.0, "height": 5.0, "theta": 0.0},
+                {"id": "b", "x": 3.0, "y": 6.35, "width": 12.0, "height": 2.5, "theta": 0.0},
+            ],
+            "doors": [{"id": "ab", "between": ["a", "b"], "x": 1.75, "y": 5.05, "width": 3.5}],
+            "obstacles": [],
+            "start": {"x": 2.0, "y": 2.0, "theta": 0.0},
+        }
+    )
+    for seed in range(4):
+        explorer = Explorer.from_plan(plan, ExploreOptions(seed=seed))
+        explorer.run()
+        m = explorer.map_dict()
+        score = score_map(m, Truth.from_plan(plan))
+        assert score.room_recall == 1.0 and score.room_precision == 1.0, seed
+        assert score.door_recall == 1.0, seed
+        assert [p["width"] for p in m["passages"]] == [pytest.approx(3.5, abs=0.15)], seed
+
+
 def test_the_odometry_scale_is_learned_from_the_position_fixes() -> None:
     # Odometry twice the default errors reads every distance 4 % long. Each position fix
     # along an axis tells the true travel since the last one there; their least squares
