@@ -53,7 +53,6 @@ from core.world import World
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
-Opening = tuple[str, FloatArray, float]
 
 
 def constant_depth_runs(ranges: FloatArray, tol: float = 0.02, min_run: int = 3) -> list[IntArray]:
@@ -139,7 +138,7 @@ class SideOpening(NamedTuple):
     #: Wider than a door and running on to where the side began or ended: the wall was not
     #: there from one end on (a corridor leaving at the corner). Taken for a passage only
     #: in a space with no other way on.
-    corner: bool = False
+    corner: bool
 
 
 @dataclass(frozen=True)
@@ -1644,8 +1643,8 @@ class Explorer:
                 if corner:
                     # A corridor leaving at the corner is seen deep; a wall a little farther
                     # than the follow distance (past furniture gone around) is no way on.
-                    inside = (s[idx] >= o.start) & (s[idx] <= o.end)
-                    seen = np.asarray(ranges)[idx][inside]
+                    over = (s[idx] >= o.start) & (s[idx] <= o.end)
+                    seen = np.asarray(ranges)[idx][over]
                     if np.mean(~(seen <= target + CORNER_CLEAR)) < 0.5:  # NaN, inf: deep
                         continue
             out.append((start, end, o.width + beam, corner))
