@@ -54,9 +54,11 @@ References
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import math
 import os
+import stat
 import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -305,20 +307,40 @@ def map_to_geojson(map: Mapping[str, Any], *, frame: Frame = "map") -> dict[str,
     }
 
 
-def write_atomic(path: Path, data: bytes) -> None:
+def write_atomic(path: str | os.PathLike[str], data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file in the same folder and a rename.
 
-    The file ends up readable by everyone (mode 0644), as a plain ``open`` would leave it under
-    the usual umask; a reader sees the old file or the new one, never part of one.
+    A reader sees the old file or the new one, never part of one. A new file ends up readable
+    by everyone (mode 0644), as a plain ``open`` would leave it under the usual umask; a file
+    replaced keeps its mode. A symbolic link is followed (its target is replaced, the link
+    stays), and a path that is no regular file (``/dev/stdout``, a named pipe) is written
+    through, as a shell redirection would.
+
+    Raises
+    ------
+    OSError
+        The folder is missing or not writable, or ``path`` is a folder; nothing is left
+        behind.
     """
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    target = Path(os.path.realpath(path))
     try:
-        os.fchmod(fd, 0o644)
+        mode = target.stat().st_mode
+    except FileNotFoundError:
+        mode = None
+    if mode is not None and stat.S_ISDIR(mode):
+        raise IsADirectoryError(errno.EISDIR, "is a folder", str(path))
+    if mode is not None and not stat.S_ISREG(mode):
+        with open(target, "wb") as fh:
+            fh.write(data)
+        return
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        os.fchmod(fd, 0o644 if mode is None else stat.S_IMODE(mode))
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, path)
+        os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)

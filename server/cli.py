@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -19,6 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from core.explorer import ExploreOptions, Explorer
+from core.exports import write_atomic
 from core.hough import fit_rectangle, grid_for
 from core.metrics import score_map
 from core.scenario import ROBOT_RADIUS, Scenario, load_scenario
@@ -125,13 +127,10 @@ def _explore(args: argparse.Namespace) -> int:
     text = json.dumps(result, allow_nan=False, separators=(",", ":"))
     if args.out:
         out = Path(args.out)
-        tmp = out.with_name(out.name + ".tmp")
         try:
-            tmp.write_text(text + "\n", encoding="utf-8")
-            tmp.replace(out)
+            write_atomic(out, (text + "\n").encode("utf-8"))
         except OSError as exc:
-            tmp.unlink(missing_ok=True)
-            raise UsageError(f"cannot write {out}: {exc}") from None
+            raise UsageError(f"cannot write {out}: {exc.strerror or exc}") from None
     else:
         sys.stdout.write(text + "\n")
     errors = explorer.pose_errors()
@@ -230,6 +229,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         prefix = "" if message.startswith("roomgraph") else "roomgraph: "
         sys.stderr.write(f"{prefix}{message}\n")
         return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        # The reader went away (``| head``): nothing more to say, and nothing to flush at exit.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     return status
 
 

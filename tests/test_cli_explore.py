@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -69,3 +71,27 @@ def test_explore_a_real_building_floor(tmp_path: Path, capsys: pytest.CaptureFix
     assert len(data["rooms"]) >= 1 and data["stats"]["done"]
     err = capsys.readouterr().err
     assert "office_f" in err and "of" in err and "true" in err
+
+
+def test_a_reader_that_hangs_up_gets_no_traceback() -> None:
+    # The reader is gone before the map is written (``| head`` that has seen enough).
+    with subprocess.Popen(
+        [sys.executable, "-m", "server.cli", "explore", "empty_room"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    ) as proc:
+        assert proc.stdout is not None and proc.stderr is not None
+        proc.stdout.close()
+        err = proc.stderr.read().decode()
+        assert proc.wait(60) == 1
+    assert "Traceback" not in err and "BrokenPipe" not in err
+
+
+def test_an_out_path_through_a_link_writes_the_link_target(tmp_path: Path) -> None:
+    target = tmp_path / "maps" / "map.json"
+    target.parent.mkdir()
+    target.write_text("old")
+    link = tmp_path / "latest.json"
+    link.symlink_to(target)
+    assert main(["explore", "empty_room", "--out", str(link)]) == 0
+    assert link.is_symlink() and json.loads(target.read_text())["format"] == "roomgraph.map/1"

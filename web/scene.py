@@ -161,6 +161,7 @@ class SceneDrawer:
         self._passages: dict[int, tuple[Any, ...]] = {}
         self._graph_nodes: dict[int, tuple[Any, ...]] = {}
         self.frames = 0
+        self._clears: int | None = None  # ViewState.clears when last drawn
         for layer, (name, _) in LAYERS.items():
             self.roots[layer] = scene.add_frame(name, show_axes=False)
         self._build_robots()
@@ -214,7 +215,14 @@ class SceneDrawer:
         self.roots[layer].visible = visible
 
     def draw(self, state: ViewState) -> None:
-        """Draw what changed in ``state`` since the last call; clears its dirty marks."""
+        """Draw what changed in ``state`` since the last call; clears its dirty marks.
+
+        A state cleared since the last call (a reset) has everything drawn from it removed
+        first: its echoes and trails start over with the same chunk numbers."""
+        if state.clears != self._clears:
+            if self._clears is not None:
+                self.clear()
+            self._clears = state.clears
         dirty = state.dirty
         if "walls" in dirty and state.scenario is not None:
             self.draw_walls(state.scenario)

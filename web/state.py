@@ -171,6 +171,9 @@ class ViewState:
     panel: Panel = field(default_factory=Panel)
     dirty: set[str] = field(default_factory=lambda: set(LAYERS))
     events: int = 0
+    #: How many times the state was cleared (a reset, a snapshot, another session): a drawer
+    #: that saw another count must clear its scene before drawing.
+    clears: int = 0
     #: Snapshots taken in place of events (the stream's history no longer had them).
     snapshots: int = 0
     _truth: Truth | None = None
@@ -208,6 +211,7 @@ class ViewState:
         if changed_world or (self._truth is None and truth is not None):
             self._truth = truth
         self._score_due = False
+        self.clears += 1
         self.dirty = set(LAYERS)
 
     def load(self, state: dict[str, Any], keep_echoes: bool) -> None:

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterable
+from collections.abc import AsyncIterable, AsyncIterator
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Header, Query, Response, status
-from fastapi.responses import JSONResponse
-from fastapi.sse import EventSourceResponse, ServerSentEvent
+from fastapi.responses import JSONResponse, StreamingResponse
+from fastapi.sse import format_sse_event
 
 from core.exports import map_to_geojson
 from server import export
@@ -26,6 +26,7 @@ from server.schemas import (
     StepIn,
     StepOut,
 )
+from server.sessions import StreamItem
 
 router = APIRouter(
     route_class=FastJSONRoute,
@@ -33,6 +34,13 @@ router = APIRouter(
     tags=["sessions"],
     responses={404: {"model": ErrorOut, "description": "No such session"}},
 )
+
+
+class EventStream(StreamingResponse):
+    """A ``text/event-stream`` response of frames made by :func:`_sse_frames`."""
+
+    media_type = "text/event-stream"
+
 
 BUSY: dict[int | str, dict[str, Any]] = {
     409: {"model": ErrorOut, "description": "Running, finished or failed"}
@@ -170,7 +178,7 @@ async def get_map(
 
 @router.get(
     "/{session_id}/events",
-    response_class=EventSourceResponse,
+    response_class=EventStream,
     summary="Event stream (SSE)",
     responses=STREAM_ERRORS,
 )
@@ -185,7 +193,7 @@ async def session_events(
         int | None,
         Query(ge=1, description="end the stream after this many messages (for tests)"),
     ] = None,
-) -> AsyncIterable[ServerSentEvent]:
+) -> EventStream:
     """Server-Sent Events, in order: ``event`` = the kind (``pose``, ``readings``,
     ``room_fitted``, ``passage_found``, ``pose_corrected``, ``phase``, ``done``), ``id`` = the
     seq (``<resets>/<seq>`` after a reset), ``data`` = the event ``{seq, kind, data}``.
@@ -194,8 +202,16 @@ async def session_events(
     session state, ``id`` = the last event it includes) and ``reset``; keep-alive comments
     when idle. Without ``Last-Event-ID`` the stream starts at the first event.
     """
-    async for item in sessions.stream(session, last_event_id, max_events):
+    # The stream is framed here and returned as a response, not yielded to FastAPI: its own
+    # keep-alive task raises an error into the log when a client hangs up mid-stream, and
+    # the session stream already says when to send a keep-alive.
+    frames = _sse_frames(sessions.stream(session, last_event_id, max_events))
+    return EventStream(frames, headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"})
+
+
+async def _sse_frames(items: AsyncIterable[StreamItem | None]) -> AsyncIterator[bytes]:
+    async for item in items:
         if item is None:
-            yield ServerSentEvent(comment="keep-alive")
+            yield format_sse_event(comment="keep-alive")
         else:
-            yield ServerSentEvent(event=item.event, id=item.id, raw_data=item.text)
+            yield format_sse_event(data_str=item.text, event=item.event, id=item.id)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +21,7 @@ from core.exports import (
     PGM_UNKNOWN,
     map_to_geojson,
     rasterise_map,
+    write_atomic,
     write_geojson,
     write_map_server,
 )
@@ -131,6 +134,40 @@ def test_write_geojson_replaces_the_file_atomically(tmp_path: Path) -> None:
     assert write_geojson(_map(), out) == out
     assert json.loads(out.read_text())["type"] == "FeatureCollection"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["map.geojson"]  # no temporary left
+
+
+def test_an_atomic_write_follows_a_link_and_keeps_the_mode(tmp_path: Path) -> None:
+    target = tmp_path / "target.json"
+    target.write_text("old")
+    target.chmod(0o600)
+    link = tmp_path / "link.json"
+    link.symlink_to(target.name)
+    (tmp_path / "link.json.tmp").write_text("the user's")  # not ours to touch
+    write_atomic(link, b"new")
+    assert link.is_symlink() and target.read_text() == "new"
+    assert target.stat().st_mode & 0o777 == 0o600
+    assert (tmp_path / "link.json.tmp").read_text() == "the user's"
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert left == ["link.json", "link.json.tmp", "target.json"]  # no temporary of ours
+
+
+def test_an_atomic_write_to_a_pipe_or_device_writes_through(tmp_path: Path) -> None:
+    write_atomic(Path(os.devnull), b"nothing")
+    assert Path(os.devnull).is_char_device()
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    got: list[bytes] = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()))
+    reader.start()
+    write_atomic(fifo, b"through the pipe")
+    reader.join(10)
+    assert got == [b"through the pipe"] and fifo.is_fifo()
+
+
+def test_an_atomic_write_onto_a_folder_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(IsADirectoryError):
+        write_atomic(tmp_path, b"x")
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize(

@@ -21,10 +21,11 @@ from web.scene import (
     wall_mesh,
     yaw_wxyz,
 )
+from web.source import Message
 from web.state import Chunked, ViewState
 
 from .conftest import event, passage, pose, room
-from .test_state import PLAN, WORLD
+from .test_state import PLAN, WORLD, snapshot_state
 
 
 def node(server: viser.ViserServer, name: str) -> viser.SceneNodeHandle:
@@ -180,6 +181,37 @@ def test_clear_removes_what_a_session_drew(viser_server: viser.ViserServer) -> N
     assert "/map/graph/edges" not in left
     assert "/truth/walls/mesh" in left  # the plan stays
     assert "/map/robot/body" in left
+
+
+def test_a_reset_session_leaves_no_echo_or_trail_of_its_last_run(
+    viser_server: viser.ViserServer,
+) -> None:
+    drawer = SceneDrawer(viser_server.scene)
+    state = explored_state()
+    drawer.draw(state)
+    drawn = names(viser_server)
+    assert {"/echoes/0/0", "/echoes/1/0", "/trails/odom/0"} <= drawn
+    state.apply(Message("reset", {"generation": 1, "snapshot": {}}))
+    drawer.draw(state)
+    left = names(viser_server)
+    assert not any(n.startswith(("/echoes/", "/map/rooms/", "/map/passages/")) for n in left)
+    # The run starts over: its first echo is drawn afresh, in a chunk of the old number.
+    state.apply_event(event(0, "readings", pose=pose(0, 0), points=[[2.0, 0.0]], space=0))
+    drawer.draw(state)
+    assert len(node(viser_server, "/echoes/0/0").points) == 1  # type: ignore[attr-defined]
+    assert "/echoes/1/0" not in names(viser_server)
+
+
+def test_a_snapshot_redraws_the_echoes_it_keeps(viser_server: viser.ViserServer) -> None:
+    drawer = SceneDrawer(viser_server.scene)
+    state = explored_state()
+    drawer.draw(state)
+    state.apply(Message("snapshot", snapshot_state(generation=2)))
+    drawer.draw(state)
+    assert len(node(viser_server, "/echoes/0/0").points) == 2  # type: ignore[attr-defined]
+    assert len(node(viser_server, "/echoes/1/0").points) == 2  # type: ignore[attr-defined]
+    rooms = {n.split("/")[3] for n in names(viser_server) if n.startswith("/map/rooms/")}
+    assert rooms == {"0"}  # the snapshot's one room; room 1 of the events is gone
 
 
 def test_graph_edges_pass_through_passages() -> None:
