@@ -25,7 +25,7 @@ COPY pyproject.toml README.md ./
 RUN python -c "import tomllib; print('\n'.join(tomllib.load(open('pyproject.toml', 'rb'))['project']['dependencies']))" > /tmp/requirements.txt \
     && pip install --no-cache-dir -r /tmp/requirements.txt
 
-# Then the project itself, installed the way the Makefile installs it: pip install of ".".
+# Then the project itself, without its test extra (the Makefile adds that, editable).
 COPY core ./core
 COPY server ./server
 COPY web ./web

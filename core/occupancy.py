@@ -128,6 +128,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -287,11 +288,26 @@ def _number(doc: Mapping[str, Any], key: str, path: Path) -> float:
     return out
 
 
+class _MapYamlLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, reading ``5e-2`` and ``1e3`` as numbers.
+
+    YAML 1.1 wants a dot in a float, so PyYAML takes an exponent without one for a string;
+    ``map_server`` (yaml-cpp) reads it as the number it looks like, and so does this.
+    """
+
+
+_MapYamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
 def _read_yaml(path: Path) -> dict[str, Any]:
     if not path.is_file():
         raise _fail(path, "no such map file")
     try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+        doc = yaml.load(path.read_text(encoding="utf-8"), Loader=_MapYamlLoader)  # a SafeLoader
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
         raise _fail(path, f"not a readable YAML file: {exc}") from None
     if not isinstance(doc, dict):

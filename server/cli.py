@@ -11,6 +11,7 @@ import argparse
 import csv
 import json
 import os
+import socket
 import sys
 import time
 from collections.abc import Sequence
@@ -166,7 +167,41 @@ def _serve(args: argparse.Namespace) -> int:
         raise UsageError(f"serve: {exc}") from None
     if settings.maps is not None and not settings.maps.is_dir():
         raise UsageError(f"serve: --maps {settings.maps}: no such folder")
+    _check_db(settings.db)
+    _check_ports(settings.host, settings.port, settings.viewer_port)
     return serve(settings, hooks=[viewer_hook])
+
+
+def _check_db(db: Path) -> None:
+    """The plan database can be made or opened at ``db`` (said now, not as a traceback)."""
+    if db.is_dir():
+        raise UsageError(f"serve: --db {db} is a folder; give the database file's path")
+    try:
+        db.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"serve: --db {db}: cannot make its folder: {exc.strerror}") from None
+    if not os.access(db.parent, os.W_OK | os.X_OK) or (db.exists() and not os.access(db, os.W_OK)):
+        raise UsageError(f"serve: --db {db}: not writable")
+
+
+def _check_ports(host: str, port: int, viewer_port: int) -> None:
+    """Both ports can be listened on at ``host``, and are not one port."""
+    if port == viewer_port and port != 0:
+        raise UsageError(f"serve: --port and --viewer-port are both {port}; give two ports")
+    try:
+        infos = socket.getaddrinfo(host, None, type=socket.SOCK_STREAM)
+    except (socket.gaierror, UnicodeError) as exc:
+        raise UsageError(f"serve: --host {host!r} is no address to listen on ({exc})") from None
+    family, *_, address = infos[0]
+    for flag, number in (("--port", port), ("--viewer-port", viewer_port)):
+        with socket.socket(family, socket.SOCK_STREAM) as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            try:
+                probe.bind((address[0], number, *address[2:]))
+            except OSError as exc:
+                raise UsageError(
+                    f"serve: {flag} {number} on {host}: {exc.strerror or exc}"
+                ) from None
 
 
 def build_parser() -> argparse.ArgumentParser:

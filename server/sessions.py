@@ -458,7 +458,7 @@ class SessionManager:
         Raises
         ------
         Conflict
-            The session is running (pause it first) or failed.
+            The session is running (pause it first), finished (reset it) or failed.
         Unprocessable
             More events than ``max_step_events``.
         """
@@ -473,6 +473,8 @@ class SessionManager:
             raise Conflict(f"session {session.id!r} is running; pause it before stepping")
         async with session.lock:
             self._check_steppable(session)
+            if session.explorer.done:
+                raise Conflict(f"session {session.id!r} has finished exploring; reset it to rerun")
             stop = _leaves_space(session.space) if until == "space" else None
             count = limit if until == "space" else (events or 1)
             batch = await self._advance(session, count, stop)

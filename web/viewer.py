@@ -372,6 +372,8 @@ class Viewer:
             if status != self.session_status:
                 self.session_status = status
                 self.state.dirty.add("panel")
+                if status == "done":
+                    self.set_status(f"{self.state.panel.plan}: explored; reset to run it again")
 
     def _aim_cameras(self, bounds: tuple[float, float, float, float]) -> None:
         """Point every camera (and new tabs') at the floor within (x0, y0, x1, y1) [m]: from
@@ -381,13 +383,15 @@ class Viewer:
         x0, y0, x1, y1 = bounds
         cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
         span = max(x1 - x0, y1 - y0, 4.0)
-        # Aim a little right of the centre: the GUI panel covers the right of the page.
+        # The GUI panel covers about a third of a laptop's page on the right: aim right of
+        # the centre, so that the floor lies in the part of the page left of the panel, and
+        # far enough that all of it fits there.
         if self.edit_mode:
-            look_at = (cx + 0.15 * span, cy, 0.0)
-            position = (look_at[0], cy - 0.001, 1.1 * span)
+            look_at = (cx + 0.3 * span, cy, 0.0)
+            position = (look_at[0], cy - 0.001, 1.35 * span)
         else:
-            look_at = (cx + 0.12 * span, cy, 0.0)
-            position = (look_at[0], cy - 0.62 * span, 0.5 * span)
+            look_at = (cx + 0.22 * span, cy + 0.05 * span, 0.0)
+            position = (look_at[0], cy - 0.78 * span, 0.72 * span)
         cam = self._server.initial_camera
         cam.position, cam.look_at = position, look_at
         for client in self._server.get_clients().values():

@@ -406,6 +406,14 @@ def test_bad_yaml(tmp_path: Path, text: str, message: str) -> None:
     assert str(info.value).startswith(str(path))
 
 
+def test_numbers_with_an_exponent_and_no_dot_are_numbers(tmp_path: Path) -> None:
+    # YAML 1.1 reads 5e-2 as a string; map_server reads it as 0.05, and so must we.
+    text = GOOD.replace("0.1", "5e-2").replace("[0, 0, 0]", "[-1e1, 2E0, 0]")
+    loaded = load_occupancy(_yaml(tmp_path, text))
+    assert loaded.resolution == 0.05
+    assert (loaded.origin.x, loaded.origin.y) == (-10.0, 2.0)
+
+
 def test_bad_arguments(tmp_path: Path, two_rooms: OccupancyMap) -> None:
     with pytest.raises(ValueError, match="no such map file"):
         load_occupancy(tmp_path / "absent.yaml")

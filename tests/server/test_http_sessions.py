@@ -89,7 +89,8 @@ def test_step_by_events_and_until_space(client: TestClient) -> None:
         if step["session"]["status"] == "done":
             break
     assert rest[-1]["kind"] == "done"
-    assert client.post(f"/sessions/{sid}/step").json()["events"] == []
+    over = client.post(f"/sessions/{sid}/step")
+    assert over.status_code == 409 and "reset it to rerun" in over.json()["detail"]
 
 
 def test_step_refuses_bad_bodies(client: TestClient, settings: Settings) -> None:
@@ -123,6 +124,9 @@ def test_run_pause_and_conflicts(client: TestClient) -> None:
     assert client.get(f"/sessions/{sid}").json()["next_seq"] == 50
     finished = client.post(f"/sessions/{sid}/run")
     assert finished.status_code == 409 and "reset" in finished.json()["detail"]
+    stepped = client.post(f"/sessions/{sid}/step", json={"events": 1})
+    assert stepped.status_code == 409 and "finished" in stepped.json()["detail"]
+    assert client.get(f"/sessions/{sid}").json()["next_seq"] == 50
     too_fast = client.post(f"/sessions/{sid}/run", json={"rate": 1e9})
     assert too_fast.status_code == 422
 
