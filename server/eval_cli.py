@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
@@ -66,7 +67,8 @@ def progress_printer(stream: IO[str] | None = None) -> Callable[[int, int, RunRe
 
 
 def run_eval(args: argparse.Namespace) -> int:
-    """Run ``roomgraph eval`` with parsed arguments; returns the exit status (0).
+    """Run ``roomgraph eval`` with parsed arguments; returns the exit status: 0, or 1 when
+    every run failed (the report says why).
 
     Raises
     ------
@@ -85,9 +87,20 @@ def run_eval(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} exists and is not a folder")
+    worlds = list(dict.fromkeys(args.world))  # a world named twice is run once
+    if len(worlds) < len(args.world):
+        sys.stderr.write("roomgraph: eval: a world named more than once is run once\n")
+    # The report's folder is made (and shown writable) before the runs, not after them.
+    made = not out.exists()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as exc:
+        raise ValueError(f"cannot write the report to {out}: {exc.strerror or exc}") from None
     try:
         report = evaluate(
-            list(args.world),
+            worlds,
             seeds=args.seeds,
             workers=args.workers,
             cluster=args.cluster,
@@ -95,14 +108,18 @@ def run_eval(args: argparse.Namespace) -> int:
             progress=progress_printer(),
             max_events=args.max_events,
         )
-    except OSError as exc:
-        raise ValueError(f"cannot write the report to {out}: {exc}") from None
+    except BaseException as exc:
+        if made and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()
+        if isinstance(exc, OSError):
+            raise ValueError(f"cannot write the report to {out}: {exc}") from None
+        raise
     failed = len(report.errors)
     sys.stderr.write(
         f"{len(report.runs)} runs of {len(report.worlds)} world(s) on {report.backend}, "
         f"{failed} failed; report in {out / 'report.md'}\n"
     )
-    return 0
+    return 1 if failed and failed == len(report.runs) else 0
 
 
 def add_eval_parser(

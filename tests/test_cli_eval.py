@@ -129,3 +129,27 @@ def test_roomgraph_main_runs_eval(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert (out / "report.md").is_file()
     assert roomgraph(["eval", "empty_room", "--seeds", "0", "--out", str(out)]) == 2
     assert "--seeds must be" in capsys.readouterr().err
+
+
+def test_eval_checks_its_report_folder_before_the_runs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["eval", "empty_room", "--out", str(blocker / "report")]) == 2
+    err = capsys.readouterr().err
+    assert "cannot write the report" in err and "seed 0" not in err  # no run was made
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+def test_eval_runs_a_world_named_twice_once_and_fails_when_every_run_fails(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "r"
+    args = ["--seeds", "1", "--workers", "1", "--out", str(out)]
+    assert main(["eval", "empty_room", "empty_room", *args]) == 0
+    err = capsys.readouterr().err
+    assert "run once" in err and "1 runs of 1 world(s)" in err
+    assert main(["eval", str(tmp_path / "absent.json"), *args]) == 1
+    err = capsys.readouterr().err
+    assert "1 failed" in err and (out / "report.md").is_file()
