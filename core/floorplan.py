@@ -592,12 +592,17 @@ class FloorPlan:
 _Kind = Callable[[object], Any]
 
 
-def _k_number(value: object) -> float:
+def _k_finite(value: object) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ValueError(f"must be a number, got {_show(value)}")
     out = float(value)
     if not math.isfinite(out):
         raise ValueError(f"must be finite, got {out!r}")
+    return out
+
+
+def _k_number(value: object) -> float:
+    out = _k_finite(value)
     if abs(out) > MAX_COORD:
         raise ValueError(f"must be within ±{MAX_COORD:g} m, got {out!r}")
     return out
@@ -611,11 +616,10 @@ def _k_size(value: object) -> float:
 
 
 def _k_angle(value: object) -> float:
-    out = _k_number(value)
+    out = _k_finite(value)
     if not -math.pi < out <= math.pi:
-        raise ValueError(
-            f"must be an angle in (−π, π] rad, got {out!r} (that is {wrap_angle(out)!r})"
-        )
+        wrapped = f" (that is {wrap_angle(out)!r})" if abs(out) < 1e6 else ""
+        raise ValueError(f"must be an angle in (−π, π] rad, got {out!r}{wrapped}")
     return out
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import math
 import os
 import socket
 import sys
@@ -64,6 +65,8 @@ def read_points_csv(path: Path) -> npt.NDArray[np.float64]:
             if not rows and number == 1:  # a header
                 continue
             raise UsageError(f"{path}:{number}: x,y must be numbers, got {row!r}") from None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise UsageError(f"{path}:{number}: x,y must be finite, got {row!r}")
         rows.append((x, y))
     if not rows:
         raise UsageError(f"{path}: no points in the file")
@@ -86,6 +89,15 @@ def _fit(args: argparse.Namespace) -> int:
             height_step=args.height_step,
             band=args.band,
         )
+        largest = max(grid.width_cells[1], grid.height_cells[1])
+        if 2 * grid.band >= largest:
+            # Exact still, but every side's box takes in the whole room, and the search is
+            # as slow as the boxes are wide.
+            raise ValueError(
+                f"--band {grid.band} cells reaches across half the largest rectangle "
+                f"searched ({largest} cells of {grid.cell:g} m); a band of a few cells is "
+                "enough for sonar"
+            )
         fit = fit_rectangle(points, grid)
     except ValueError as exc:
         raise UsageError(str(exc)) from None

@@ -60,6 +60,12 @@ class TooMany(ApiError):
     status = 429
 
 
+def quoted_id(text: str, limit: int = 80) -> str:
+    """``text`` quoted for an error message, cut short past ``limit`` characters (a client may
+    send an id of any length; the answer need not repeat it)."""
+    return repr(text) if len(text) <= limit else f"{text[:limit]!r}… ({len(text)} characters)"
+
+
 _PATH_PART = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
 
 
@@ -135,6 +141,17 @@ async def _validation_error(request: Request, exc: Exception) -> JSONResponse:
     for item in items:  # the input echoed back can be a whole body: keep answers small
         item.pop("input", None)
         item.pop("url", None)
+    kind = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    not_json = kind != "" and kind != "application/json" and not kind.endswith("+json")
+    if not_json and any(item.get("loc", [None])[:1] == ["body"] for item in items):
+        # A body that is not JSON reads as no object at all; say why (curl without -H).
+        items = [
+            {
+                "type": "content_type",
+                "loc": ["body"],
+                "msg": f"expected a JSON body (Content-Type: application/json), got {kind}",
+            }
+        ]
     return JSONResponse(status_code=422, content={"detail": items})
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from core.scenario import Scenario, is_map_file
-from server.errors import NotFound, Unprocessable
+from server.errors import NotFound, Unprocessable, quoted_id
 from server.plans import PlanService
 from server.schemas import FloorPlanIn, Pose, WorldMapOut, WorldMapSummary
 
@@ -66,7 +66,7 @@ class MapLibrary:
         """
         path = self.files.get(map_id)
         if path is None:
-            raise NotFound(f"no map {map_id!r}; GET /maps lists them")
+            raise NotFound(f"no map {quoted_id(map_id)}; GET /maps lists them")
         with self._lock:
             scenario = self._loaded.get(map_id)
             if scenario is not None:
@@ -124,6 +124,8 @@ async def resolve_world(
     """
     if isinstance(plan, str) and maps.knows(plan):
         return plan, await asyncio.to_thread(maps.resolve, plan)
+    if isinstance(plan, str) and plan.startswith(MAP_PREFIX):
+        raise NotFound(f"no map {quoted_id(plan)}; GET /maps lists them")
     if isinstance(plan, str):
         plan_id, floor = plan, plans.resolve(plan)
     else:

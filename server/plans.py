@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 from core.floorplan import FloorPlan, builtin_plans
 from server.convert import plan_from_schema, plan_from_stored, plan_to_schema
-from server.errors import Conflict, NotFound, problems_error
+from server.errors import Conflict, NotFound, problems_error, quoted_id
 from server.schemas import FloorPlanIn, PlanOut, PlanSummary
 from server.settings import Settings
 from server.store import PlanStore, StoredPlan, StoreFull
@@ -69,7 +69,7 @@ class PlanService:
     def _row(self, plan_id: str) -> StoredPlan:
         row = self.store.get(plan_id)
         if row is None:
-            raise NotFound(f"no plan {plan_id!r}; GET /plans lists them")
+            raise NotFound(f"no plan {quoted_id(plan_id)}; GET /plans lists them")
         return row
 
     # ---- writing ----------------------------------------------------------------------------
@@ -87,13 +87,13 @@ class PlanService:
         plan = self.validate(body)
         row = self.store.replace(plan_id, plan.to_dict())
         if row is None:
-            raise NotFound(f"no plan {plan_id!r}; POST /plans creates one")
+            raise NotFound(f"no plan {quoted_id(plan_id)}; POST /plans creates one")
         return _record(row.id, plan, revision=row.revision)
 
     def delete(self, plan_id: str) -> None:
         self._writable(plan_id)
         if not self.store.delete(plan_id):
-            raise NotFound(f"no plan {plan_id!r}")
+            raise NotFound(f"no plan {quoted_id(plan_id)}")
 
     def _writable(self, plan_id: str) -> None:
         if plan_id in self.builtins:

@@ -55,7 +55,7 @@ from fastapi.encoders import jsonable_encoder
 
 from core.events import Event
 from core.scenario import Scenario
-from server.errors import Conflict, NotFound, TooMany, Unprocessable
+from server.errors import Conflict, NotFound, TooMany, Unprocessable, quoted_id
 from server.settings import Settings
 
 log = logging.getLogger(__name__)
@@ -391,7 +391,9 @@ class SessionManager:
     def get(self, session_id: str) -> Session:
         session = self.sessions.get(session_id)
         if session is None:
-            raise NotFound(f"no session {session_id!r}; it was deleted, expired or never made")
+            raise NotFound(
+                f"no session {quoted_id(session_id)}; it was deleted, expired or never made"
+            )
         session.touch()
         return session
 

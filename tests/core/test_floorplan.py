@@ -156,6 +156,7 @@ RULES: list[tuple[str, Mutation, list[str]]] = [
     ("negative height", _set("obstacles.0.height", -1), ["obstacles[0].height: must be > 0"]),
     ("negative door width", _set("doors.0.width", -0.9), ["doors[0].width: must be > 0"]),
     ("theta out of range", _set("rooms.1.theta", 4.0), ["rooms[1].theta: must be an angle"]),
+    ("huge theta", _set("start.theta", 1e300), ["start.theta: must be an angle in (−π, π] rad"]),
     ("room id not a string", _set("rooms.0.id", 7), ["rooms[0].id: must be a string"]),
     ("duplicate room id", _set("rooms.1.id", "hall"), ["rooms[1].id: duplicate room id 'hall'"]),
     (

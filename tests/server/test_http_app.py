@@ -182,3 +182,27 @@ def test_inline_plans_with_huge_or_odd_values(client: TestClient) -> None:
     for body in odd:
         response = client.post("/sessions", json=body)
         assert response.status_code in (404, 422), (body, response.text)
+
+
+def test_a_body_that_is_not_json_is_named_as_such(client: TestClient) -> None:
+    for headers, content in (
+        ({"content-type": "text/plain"}, b'{"plan": "empty_room"}'),
+        ({"content-type": "application/x-www-form-urlencoded"}, b"plan=empty_room"),
+    ):
+        response = client.post("/sessions", content=content, headers=headers)
+        assert response.status_code == 422
+        (item,) = response.json()["detail"]
+        assert item["loc"] == ["body"] and "Content-Type: application/json" in item["msg"]
+        assert headers["content-type"] in item["msg"]
+    ok = client.post("/sessions", json={"plan": "empty_room"})
+    assert ok.status_code == 201
+
+
+def test_unknown_ids_are_answered_without_repeating_a_huge_one(client: TestClient) -> None:
+    huge = "x" * 5000
+    for path in (f"/plans/{huge}", f"/sessions/{huge}", f"/maps/map-{huge}"):
+        response = client.get(path)
+        assert response.status_code == 404 and len(response.text) < 400, path
+        assert "5000 characters" in response.json()["detail"] or "5004" in response.text
+    missing = client.post("/sessions", json={"plan": "map-nope"})
+    assert missing.status_code == 404 and "GET /maps lists them" in missing.json()["detail"]
