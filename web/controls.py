@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 import viser
 
 from web.editor import DEFAULT_DOOR_WIDTH, TOOLS, Editor
-from web.scene import LAYERS
+from web.scene import LAYERS, LEGEND
 from web.source import PlanChoice
 from web.state import Panel
 
@@ -207,6 +207,7 @@ def build(viewer: Viewer) -> Controls:
 
     with tabs.add_tab("Layers"):
         layer_boxes = {layer: gui.add_checkbox(label, True) for layer, (_, label) in LAYERS.items()}
+        gui.add_markdown(LEGEND)
 
     with tabs.add_tab("Editor"):
         edit = gui.add_checkbox("edit mode (top-down)", False)

@@ -60,10 +60,12 @@ WALL_COLOR: Rgb = (70, 70, 78)
 GHOST_COLOR: Rgb = (150, 150, 150)
 ROBOT_COLOR: Rgb = (20, 90, 200)
 BEAM_COLOR: Rgb = (250, 190, 30)
-ECHO_COLOR: Rgb = (230, 40, 40)
+#: The latest firing's echoes: black, apart from every space's colour.
+ECHO_COLOR: Rgb = (20, 20, 20)
+#: Frontier passages (found, not explored) in purple, apart from the beams' yellow.
 PASSAGE_COLORS: dict[str, Rgb] = {
     "explored": (30, 170, 80),
-    "frontier": (250, 150, 20),
+    "frontier": (150, 60, 200),
     "blocked": (200, 30, 30),
 }
 TRAIL_COLORS: dict[str, Rgb] = {
@@ -77,7 +79,7 @@ WALL_HEIGHT = 0.5
 SONAR_Z = 0.2
 ROOM_Z = 0.03
 PASSAGE_Z = 0.06
-GRAPH_Z = 1.4
+GRAPH_Z = 0.8
 TRAIL_Z = {"true": 0.015, "odom": 0.02, "corrected": 0.025}
 ROBOT_RADIUS = 0.25
 
@@ -95,6 +97,18 @@ LAYERS: dict[str, tuple[str, str]] = {
     "trail_odom": ("/trails/odom", "trail: odometry"),
     "trail_corrected": ("/trails/corrected", "trail: corrected"),
 }
+
+
+#: What each colour means, for the Layers tab.
+LEGEND = """\
+**Colours**
+
+- black dots: the latest sonar echoes; yellow lines: their beams
+- each space's echoes and rectangle: the space's own colour
+- passages: green explored, purple found but not yet explored, red too narrow
+- trails: grey the true path, red odometry, blue the corrected pose
+- robot: blue disc where the map believes it is, grey ghost where it truly is
+"""
 
 
 def space_color(space: int) -> Rgb:
