@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import importlib.metadata
 import json
 import math
 import os
@@ -216,9 +217,21 @@ def _check_ports(host: str, port: int, viewer_port: int) -> None:
                 ) from None
 
 
+def _version() -> str:
+    try:
+        return importlib.metadata.version("roomgraph")
+    except importlib.metadata.PackageNotFoundError:  # run from a source tree, not installed
+        return "(not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = _Parser(prog="roomgraph", description=__doc__.splitlines()[0] if __doc__ else None)
+    parser = _Parser(
+        prog="roomgraph",
+        description="Hybrid metric-topological SLAM with sonar: fit rooms, explore floors, "
+        "evaluate maps, serve the API and the 3-D viewer.",
+    )
+    parser.add_argument("--version", action="version", version=f"roomgraph {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     fit = sub.add_parser("fit", help="fit a rectangle to a CSV of x,y points [m]")

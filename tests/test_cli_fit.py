@@ -69,3 +69,14 @@ def test_bad_input_is_one_sentence_and_status_2(
     err = captured.err.strip()
     assert err.startswith("roomgraph") and "\n" not in err
     assert re.search(message, err)
+
+
+def test_version_and_help_speak_plainly(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0
+    assert re.fullmatch(r"roomgraph \d+\.\d+\.\d+\n", capsys.readouterr().out)
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = capsys.readouterr().out
+    assert "SLAM with sonar" in out and "``" not in out and "SPEC" not in out

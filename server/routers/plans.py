@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Path, status
+from fastapi import APIRouter, Path, Response, status
 
 from server.deps import PlansDep
 from server.routing import FastJSONRoute
@@ -30,13 +30,15 @@ def list_plans(plans: PlansDep) -> list[PlanSummary]:
 
 
 @router.post("", status_code=status.HTTP_201_CREATED, summary="Create a plan", responses=READ_ONLY)
-def create_plan(body: FloorPlanIn, plans: PlansDep) -> PlanOut:
-    """Validate and store a new plan; answered with its ``id``.
+def create_plan(body: FloorPlanIn, plans: PlansDep, response: Response) -> PlanOut:
+    """Validate and store a new plan; answered with its ``id`` (and its URL in ``Location``).
 
     A plan that breaks any rule of SPEC §2 gets 422 listing every problem, each with its JSON
     path in ``loc`` and its sentence in ``msg``.
     """
-    return plans.create(body)
+    created = plans.create(body)
+    response.headers["Location"] = f"/plans/{created.id}"
+    return created
 
 
 @router.get("/{plan_id}", summary="Read a plan")

@@ -77,7 +77,7 @@ async def list_sessions(sessions: SessionsDep) -> list[SessionOut]:
     responses={**FULL, 404: {"model": ErrorOut, "description": "No such plan or map"}},
 )
 async def create_session(
-    body: SessionIn, plans: PlansDep, maps: MapsDep, sessions: SessionsDep
+    body: SessionIn, plans: PlansDep, maps: MapsDep, sessions: SessionsDep, response: Response
 ) -> SessionState:
     """A new exploration of a plan (by id, or inline) or of an occupancy-map world (by id),
     paused before its first event.
@@ -88,6 +88,7 @@ async def create_session(
     plan_id, scenario = await resolve_world(body.plan, plans, maps, ["body", "plan"])
     requested = body.model_dump(exclude={"plan"})
     session = await sessions.create(plan_id, scenario, requested)
+    response.headers["Location"] = f"/sessions/{session.id}"
     return SessionState(**await sessions.state(session))
 
 

@@ -51,6 +51,8 @@ def test_create_read_replace_delete(client: TestClient) -> None:
     body = created.json()
     plan_id = body["id"]
     assert plan_id.startswith("plan-")
+    assert created.headers["location"] == f"/plans/{plan_id}"
+    assert client.get(created.headers["location"]).json()["id"] == plan_id
     assert body["revision"] == 1 and body["builtin"] is False
     assert FloorPlan.from_dict(body["plan"]) == FloorPlan.from_dict(TWO_ROOMS)
     assert plan_id in [p["id"] for p in client.get("/plans").json()]

@@ -43,6 +43,8 @@ def test_create_answers_with_id_and_state(client: TestClient) -> None:
     assert state["snapshot"]["phase"] == "start"
     assert client.get(f"/sessions/{state['id']}").json()["id"] == state["id"]
     assert [s["id"] for s in client.get("/sessions").json()] == [state["id"]]
+    again = client.post("/sessions", json={"plan": "empty_room"})
+    assert again.headers["location"] == f"/sessions/{again.json()['id']}"
 
 
 def test_create_with_an_inline_plan(client: TestClient) -> None:
