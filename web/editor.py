@@ -56,6 +56,11 @@ def snap(value: float, step: float = SNAP) -> float:
     return round(round(value / step) * step, 9) + 0.0
 
 
+def _clean(value: float) -> float:
+    """``value`` without the float noise of sums of grid steps (-0.6000000000000001 → -0.6)."""
+    return round(value, 9) + 0.0
+
+
 def snap_point(x: float, y: float, step: float = SNAP) -> tuple[float, float]:
     return snap(x, step), snap(y, step)
 
@@ -252,7 +257,7 @@ def add_door(draft: Draft, x: float, y: float, width: float = DEFAULT_DOOR_WIDTH
         raise EditError(f"door width must be a positive number of metres, got {width!r}")
     wall = shared_wall(draft, x, y)
     did = _next_id("door", {d.id for d in draft.doors})
-    door = Door(did, (wall.a.id, wall.b.id), wall.x, wall.y, float(width))
+    door = Door(did, (wall.a.id, wall.b.id), _clean(wall.x), _clean(wall.y), float(width))
     return replace(draft, doors=(*draft.doors, door))
 
 
@@ -279,17 +284,21 @@ def move(draft: Draft, selection: Selection, dx: float, dy: float) -> Draft:
         if room is None:
             raise EditError(f"there is no room {selection.id!r} to move")
         rooms = tuple(
-            replace(r, x=r.x + dx + 0.0, y=r.y + dy + 0.0) if r.id == room.id else r
+            replace(r, x=_clean(r.x + dx), y=_clean(r.y + dy)) if r.id == room.id else r
             for r in draft.rooms
         )
         doors = tuple(
-            replace(d, x=d.x + dx, y=d.y + dy) if room.id in d.between else d for d in draft.doors
+            replace(d, x=_clean(d.x + dx), y=_clean(d.y + dy)) if room.id in d.between else d
+            for d in draft.doors
         )
         return replace(draft, rooms=rooms, doors=doors)
     door = draft.door(selection.id)
     if door is None:
         raise EditError(f"there is no door {selection.id!r} to move")
-    doors = tuple(replace(d, x=d.x + dx, y=d.y + dy) if d.id == door.id else d for d in draft.doors)
+    doors = tuple(
+        replace(d, x=_clean(d.x + dx), y=_clean(d.y + dy)) if d.id == door.id else d
+        for d in draft.doors
+    )
     return replace(draft, doors=doors)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -104,6 +105,17 @@ def test_a_door_goes_in_the_middle_of_the_wall_gap() -> None:
     (door,) = d.doors
     assert door.y == pytest.approx(3.1)
     assert d.problems() == []
+
+
+def test_doors_and_moved_rooms_keep_clean_decimals() -> None:
+    d = add_room(Draft(name="odd"), (-3.1, -0.7), (-0.1, 1.9))
+    d = add_room(d, (-0.1, -0.7), (2.3, 1.9))
+    d = add_door(d, -0.1, 0.6)
+    (door,) = d.doors
+    assert (door.x, door.y) == (-0.1, 0.6)  # exactly, as the JSON will show them
+    moved = move(d, Selection("room", d.rooms[0].id), 0.3, -0.7)
+    assert (moved.rooms[0].x, moved.rooms[0].y) == (-1.3, -0.1)
+    assert json.dumps(moved.doors[0].x) == "0.2"
 
 
 def test_no_door_where_no_two_rooms_share_a_wall() -> None:
