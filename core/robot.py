@@ -256,8 +256,8 @@ class Robot:
         state = RobotState.at(pose)
         if self.world.collides(pose, self.radius):
             raise ValueError(
-                f"a robot of radius {self.radius} m at ({pose.x:.3f}, {pose.y:.3f}) collides "
-                "with the world"
+                f"start: a robot of radius {self.radius} m at ({pose.x:.3f}, {pose.y:.3f}) "
+                "collides with the world (a wall or an obstacle is nearer than its radius)"
             )
         return state
 

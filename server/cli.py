@@ -133,7 +133,7 @@ def _explore(args: argparse.Namespace) -> int:
         )
         explorer = Explorer(loaded.world, loaded.start, options, name=loaded.name)
     except ValueError as exc:
-        raise UsageError(str(exc)) from None
+        raise UsageError(f"{args.world}: {exc}") from None
     start = time.process_time()
     events = explorer.run()
     cpu = time.process_time() - start

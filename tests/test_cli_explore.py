@@ -95,3 +95,19 @@ def test_an_out_path_through_a_link_writes_the_link_target(tmp_path: Path) -> No
     link.symlink_to(target)
     assert main(["explore", "empty_room", "--out", str(link)]) == 0
     assert link.is_symlink() and json.loads(target.read_text())["format"] == "roomgraph.map/1"
+
+
+def test_a_start_with_no_room_for_the_robot_names_the_file_and_the_start(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    plan = {
+        "format": "roomgraph.floorplan/1",
+        "name": "tight",
+        "rooms": [{"id": "r", "x": 0.0, "y": 0.0, "width": 8.0, "height": 6.0}],
+        "start": {"x": -3.95, "y": 0.0},
+    }
+    path = tmp_path / "tight.json"
+    path.write_text(json.dumps(plan))
+    assert main(["explore", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: start: a robot of radius" in err and err.count("\n") == 1
