@@ -278,7 +278,10 @@ def run_one(
                 scored if loaded.truth_all is loaded.truth else score_map(result, loaded.truth_all)
             )
     except Exception as exc:  # a bad world or a failed run is a row, not the end of the batch
-        out["row"] = _error_row(world, seed, f"{type(exc).__name__}: {exc}")
+        # A world refused (ValueError) says why in its own words; anything else is a fault of
+        # the run, named by its kind.
+        reason = str(exc) if isinstance(exc, ValueError) else f"{type(exc).__name__}: {exc}"
+        out["row"] = _error_row(world, seed, reason)
         return out
     has_truth = loaded.truth is not None
     row: dict[str, Any] = {

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import collections
+import os
 import threading
 from collections.abc import Sequence
 from pathlib import Path
@@ -75,7 +76,10 @@ class MapLibrary:
         try:
             scenario = Scenario.from_map(path)
         except (ValueError, OSError) as exc:
-            raise Unprocessable(f"map {map_id!r} does not load: {exc}") from None
+            # Named by its file in the maps folder: where that folder is on the server is
+            # the server's business.
+            reason = str(exc).replace(f"{path.parent}{os.sep}", "")
+            raise Unprocessable(f"map {map_id!r} does not load: {reason}") from None
         with self._lock:
             self._loaded[map_id] = scenario
             while len(self._loaded) > self._cached:

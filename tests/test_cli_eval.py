@@ -58,7 +58,8 @@ def test_eval_writes_the_report(tmp_path: Path, capsys: pytest.CaptureFixture[st
     # Not a terminal: one line per finished run, then the summary.
     assert len(err) == 5
     assert err[0].startswith("[1/4] empty_room seed 0: ok, ")
-    assert any("missing seed" in line and "error: ValueError" in line for line in err)
+    refused = "error: missing.json: no such file"
+    assert any("missing seed" in line and refused in line for line in err)
     assert err[-1].startswith("4 runs of 2 world(s) on this process, 2 failed; report in ")
 
 

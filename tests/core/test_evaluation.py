@@ -179,7 +179,7 @@ def test_a_missing_world_is_an_error_row(tmp_path: Path) -> None:
     assert fine.ok and len(report.errors) == 2
     assert missing.row["world"] == "no_such_world.json" and missing.row["finished"] is None
     md = (tmp_path / "out" / "report.md").read_text()
-    assert "| 0 | error: ValueError: no_such_world.json: no such file" in md
+    assert "| 0 | error: no_such_world.json: no such file" in md
     assert "(2 failed)" in md
     rows = list(csv.DictReader((tmp_path / "out" / "metrics.csv").read_text().splitlines()))
     assert [r["status"] for r in rows] == ["error", "error", "ok"]

@@ -69,11 +69,14 @@ def test_a_map_is_described_with_its_walls(maps_client: TestClient, room_map: Pa
     assert got["start"] == pytest.approx(want.start.to_dict())
 
 
-def test_a_map_that_does_not_load_is_a_422_naming_it(maps_client: TestClient) -> None:
+def test_a_map_that_does_not_load_is_a_422_naming_it(
+    maps_client: TestClient, room_map: Path
+) -> None:
     response = maps_client.get("/maps/map-broken")
     assert response.status_code == 422
     detail = response.json()["detail"]
     assert "map-broken" in detail and "broken.yaml" in detail
+    assert str(room_map) not in detail  # where the maps folder is stays the server's business
     response = maps_client.post("/sessions", json={"plan": "map-broken"})
     assert response.status_code == 422 and "map-broken" in response.json()["detail"]
 
