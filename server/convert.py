@@ -21,6 +21,7 @@ from core.events import Event
 from core.floorplan import FloorPlan, PlanError
 from core.hough import HoughGrid, RectangleFit, grid_for
 from server.errors import Unprocessable, problems_error
+from server.routing import duplicate_key_path
 from server.schemas import COORD_LIMIT, EventOut, FitIn, FitOut, FloorPlanIn, GridIn, GridOut
 
 # --------------------------------------------------------------------------------------------
@@ -76,7 +77,7 @@ _NUMBERS = frozenset((float, int))
 def fit_job_from_json(raw: bytes) -> FitJob | None:
     """A ``POST /fit`` body read straight into numpy, or None for any body it does not take.
 
-    A body that is plainly right (a JSON object of known keys; points a list of pairs of
+    A body that is plainly right (a JSON object of known keys, none twice; points a list of pairs of
     numbers, finite and within ``COORD_LIMIT``; a grid ``GridIn`` takes; ``canonical`` a
     boolean) gives what ``FitIn`` would give, in a third of the time: the points never become
     pydantic values. Everything else is None, for ``FitIn`` to validate and to say precisely
@@ -86,7 +87,11 @@ def fit_job_from_json(raw: bytes) -> FitJob | None:
         data = pydantic_core.from_json(raw)
     except ValueError:
         return None
-    if type(data) is not dict or not data.keys() <= _FIT_KEYS:
+    if (
+        type(data) is not dict
+        or not data.keys() <= _FIT_KEYS
+        or duplicate_key_path(raw) is not None
+    ):
         return None
     points = data.get("points")
     canonical = data.get("canonical", False)

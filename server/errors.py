@@ -21,6 +21,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
 
+from server.routing import DuplicateKeyError
 from server.schemas import ErrorItem, ErrorOut
 
 log = logging.getLogger(__name__)
@@ -141,6 +142,9 @@ async def _validation_error(request: Request, exc: Exception) -> JSONResponse:
     for item in items:  # the input echoed back can be a whole body: keep answers small
         item.pop("input", None)
         item.pop("url", None)
+    cause = exc.__cause__
+    if isinstance(cause, DuplicateKeyError):  # FastAPI would name only an offset, 0
+        items = [{"type": "duplicate_key", "loc": ["body", *cause.path], "msg": cause.msg}]
     kind = request.headers.get("content-type", "").split(";")[0].strip().lower()
     not_json = kind != "" and kind != "application/json" and not kind.endswith("+json")
     if not_json and any(item.get("loc", [None])[:1] == ["body"] for item in items):

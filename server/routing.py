@@ -4,11 +4,16 @@ FastAPI decodes JSON bodies with ``Request.json()``, the standard library's pars
 (``pydantic_core.from_json``) is several times faster on number-heavy bodies such as the
 points of ``POST /fit``. Anything it refuses is decoded again by the standard library, so the
 errors (and the 422 or 400 answers they become) are exactly FastAPI's own.
+
+Both parsers keep the last of two equal keys in an object; a body with one is refused
+instead (:class:`DuplicateKeyError`), as the CLI refuses such a plan file.
 """
 
 from __future__ import annotations
 
 import json
+import re
+from collections import Counter
 from collections.abc import Callable, Coroutine
 from typing import Any
 
@@ -16,15 +21,73 @@ import pydantic_core
 from fastapi import Request, Response
 from fastapi.routing import APIRoute
 
+# A JSON string token, and whether a colon follows it (an object key). Scanning from the
+# start, every match begins at a real string: quotes occur nowhere else in JSON.
+_STRING = re.compile(rb'("(?:[^"\\]|\\.)*")(\s*:)?', re.DOTALL)
+
+
+class DuplicateKeyError(json.JSONDecodeError):
+    """A JSON object with a key twice; ``path`` leads to the key (``["rooms", 2, "x"]``)."""
+
+    def __init__(self, doc: str, path: list[str | int]) -> None:
+        super().__init__(f"duplicate key {path[-1]!r} in an object", doc, 0)
+        self.path = path
+
+
+class _Pairs(list[tuple[str, Any]]):
+    """An object decoded as its list of (key, value) pairs, duplicates kept."""
+
+
+def duplicate_key_path(body: bytes) -> list[str | int] | None:
+    """The path to the first key given twice in one object of ``body``, or None.
+
+    Cheap when no key name occurs twice anywhere in the body (a ``POST /fit`` body): the
+    full decode with every object's pairs runs only when one does.
+    """
+    keys = Counter(_key(m.group(1)) for m in _STRING.finditer(body) if m.group(2))
+    if not keys or max(keys.values()) < 2:
+        return None
+    tree = json.loads(body, object_pairs_hook=_Pairs)
+    return _find_duplicate(tree, [])
+
+
+def _key(token: bytes) -> str:
+    """A key token as its name: ``"\\u0061"`` and ``"a"`` are one key."""
+    name: str = json.loads(token) if b"\\" in token else token[1:-1].decode("utf-8", "replace")
+    return name
+
+
+def _find_duplicate(node: Any, path: list[str | int]) -> list[str | int] | None:
+    if isinstance(node, _Pairs):
+        seen: set[str] = set()
+        for key, _ in node:
+            if key in seen:
+                return [*path, key]
+            seen.add(key)
+        children: list[tuple[str | int, Any]] = list(node)
+    elif isinstance(node, list):
+        children = list(enumerate(node))
+    else:
+        return None
+    for step, child in children:
+        found = _find_duplicate(child, [*path, step])
+        if found is not None:
+            return found
+    return None
+
 
 class FastJSONRequest(Request):
     async def json(self) -> Any:
         if not hasattr(self, "_json"):
             body = await self.body()
             try:
-                self._json = pydantic_core.from_json(body)
+                parsed = pydantic_core.from_json(body)
             except ValueError:
-                self._json = json.loads(body)  # raises the error FastAPI expects
+                parsed = json.loads(body)  # raises the error FastAPI expects
+            path = duplicate_key_path(body)
+            if path is not None:
+                raise DuplicateKeyError(body.decode("utf-8", "replace"), path)
+            self._json = parsed
         return self._json
 
 

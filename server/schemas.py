@@ -150,8 +150,6 @@ class FitOut(Out):
 # --------------------------------------------------------------------------------------------
 # Floor plans (SPEC §2)
 
-FLOORPLAN_FORMAT: Literal["roomgraph.floorplan/1"] = "roomgraph.floorplan/1"
-
 
 class RoomIn(Wire):
     """The free interior of a rectangle: centre, sides along its own axes, orientation."""
@@ -195,7 +193,7 @@ class PoseIn(Wire):
 class FloorPlanIn(Wire):
     """A floor plan, ``roomgraph.floorplan/1`` (SPEC §2)."""
 
-    format: Literal["roomgraph.floorplan/1"] = FLOORPLAN_FORMAT
+    format: Literal["roomgraph.floorplan/1"]
     name: Name
     rooms: list[RoomIn] = Field(min_length=1, max_length=floorplan.MAX_ROOMS)
     doors: list[DoorIn] = Field(default_factory=list, max_length=floorplan.MAX_DOORS)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import json
 import threading
 from collections.abc import Callable
 from contextlib import AbstractContextManager
@@ -14,6 +15,7 @@ from fastapi.testclient import TestClient
 
 from core.floorplan import FloorPlan, builtin_plans
 from server.convert import plan_from_schema, plan_to_schema
+from server.routing import duplicate_key_path
 from server.settings import Settings
 from server.store import PlanStore
 
@@ -196,3 +198,54 @@ def test_two_stores_on_one_file_serialise_their_writes(tmp_path: Path) -> None:
 def test_plan_schema_plan_round_trip(name: str) -> None:
     plan = builtin_plans()[name]
     assert plan_from_schema(plan_to_schema(plan)) == plan
+
+
+def test_a_plan_without_its_format_is_refused_as_the_cli_refuses_it(client: TestClient) -> None:
+    bare = {k: v for k, v in TWO_ROOMS.items() if k != "format"}
+    response = client.post("/plans", json=bare)
+    assert response.status_code == 422
+    assert [item["loc"] for item in response.json()["detail"]] == [["body", "format"]]
+    inline = client.post("/sessions", json={"plan": bare})
+    assert inline.status_code == 422
+    assert ["body", "plan", "FloorPlanIn", "format"] in [i["loc"] for i in inline.json()["detail"]]
+
+
+def test_a_key_given_twice_is_refused_naming_where(client: TestClient) -> None:
+    text = json.dumps(TWO_ROOMS)
+    # The second room's width, given twice: both parsers would keep the last silently.
+    twice = text.replace('"width": 6.0,', '"width": 6.0, "width": 60.0,', 1)
+    assert twice != text
+    for method, path in (("POST", "/plans"), ("POST", "/sessions")):
+        body = twice if path == "/plans" else '{"plan": ' + twice + "}"
+        response = client.request(
+            method, path, content=body, headers={"content-type": "application/json"}
+        )
+        assert response.status_code == 422, response.text
+        (item,) = response.json()["detail"]
+        where = ["rooms", 1, "width"] if path == "/plans" else ["plan", "rooms", 1, "width"]
+        assert item["loc"] == ["body", *where]
+        assert item["msg"] == "duplicate key 'width' in an object"
+    assert (
+        client.post(
+            "/plans", content=text, headers={"content-type": "application/json"}
+        ).status_code
+        == 201
+    )
+    fit = '{"points": [[0,0],[1,0],[1,1],[0,1]], "points": [[0,0],[2,0],[2,2],[0,2]]}'
+    response = client.post("/fit", content=fit, headers={"content-type": "application/json"})
+    assert response.status_code == 422 and response.json()["detail"][0]["loc"] == ["body", "points"]
+
+
+@pytest.mark.parametrize(
+    ("body", "path"),
+    [
+        (b'{"a": 1, "b": {"a": 2}}', None),  # one name in two objects
+        (b'{"a": ":", "b": "\\"a\\": 1", "c": ["a", "a"]}', None),  # names only in strings
+        (b'[{"k": 1}, {"k": 2, "k": 3}]', [1, "k"]),
+        (b'{"x": {"y": [0, {"z\\"q": 1, "z\\"q" : 2}]}}', ["x", "y", 1, 'z"q']),
+        (b'{"points": [[0, 1], [2, 3]]}', None),
+        (b'{"a": 1, "\\u0061": 2}', ["a"]),  # one name, spelt two ways
+    ],
+)
+def test_duplicate_key_paths(body: bytes, path: list[str | int] | None) -> None:
+    assert duplicate_key_path(body) == path
