@@ -43,11 +43,12 @@ def panel_markdown(panel: Panel, status: str) -> str:
     space = "–" if panel.space is None else str(panel.space)
     return "\n".join(
         [
-            f"**{panel.plan or 'no plan'}** · session `{panel.session or NO_SESSION}` · "
-            f"{status or '–'}",
+            f"**{panel.plan or 'no plan'}** · {status or '–'}",
             "",
             "| | |",
             "|---|---|",
+            # On a row of its own: after the plan and the status, the id broke at its hyphen.
+            f"| session | `{panel.session or NO_SESSION}` |",
             f"| phase | {panel.phase} (space {space}) |",
             f"| events | {panel.seq + 1} |",
             f"| spaces found | {panel.spaces} |",
@@ -106,6 +107,9 @@ class Controls:
     plan_name: viser.GuiTextHandle
     plan_ids: dict[str, str] = field(default_factory=dict)
     _last: dict[str, str] = field(default_factory=dict)
+    #: Whether the editor's plan list has been set to the first plan explored; after that it
+    #: keeps whatever is chosen in it.
+    _edit_plan_set: bool = False
 
     def options(self) -> dict[str, Any]:
         """The new-session options the controls hold (SPEC §7 ``POST /sessions`` fields)."""
@@ -163,6 +167,11 @@ class Controls:
         for label, pid in self.plan_ids.items():
             if pid == selected:
                 self.plan.value = label  # type: ignore[misc]  # viser types it read-only
+                if not self._edit_plan_set and label in editable:
+                    # At first the editor offers the plan being explored, not the first in
+                    # its list.
+                    self.edit_plan.value = label  # type: ignore[misc]
+                    self._edit_plan_set = True
 
     def show_plan_name(self, name: str) -> None:
         self.plan_name.value = name  # type: ignore[misc]

@@ -26,7 +26,7 @@ def test_the_live_panel_names_every_number() -> None:
     text = panel_markdown(panel, "running")
     for expected in (
         "**paper floor**",
-        "`s-1`",
+        "| session | `s-1` |",
         "running",
         "| phase | scan (space 2) |",
         "| events | 100 |",

@@ -238,3 +238,22 @@ def test_an_occupancy_map_is_offered_watched_and_drawn(
         # the camera looks at the map's walls
         x0, y0, x1, y1 = world.bounds()
         assert x1 - x0 == pytest.approx(10.0, abs=1.5) and y1 - y0 == pytest.approx(6.0, abs=1.5)
+
+
+def test_the_editor_offers_the_plan_explored_first_then_keeps_its_choice(
+    service: ServiceFactory,
+) -> None:
+    with service() as s:
+        controls = s.viewer._controls
+        assert controls is not None
+        sid = s.create("paper_floor", seed=0)
+        s.wait(lambda: s.viewer.session_id == sid)
+        s.wait(lambda: controls.chosen_plan() == "paper_floor")
+        assert controls.plan_ids.get(controls.edit_plan.value) == "paper_floor"
+        # A choice made in the editor stays when another session is watched.
+        label = next(k for k, v in controls.plan_ids.items() if v == "cluttered")
+        controls.edit_plan.value = label  # type: ignore[misc]
+        other = s.create("rotated", seed=0)
+        s.wait(lambda: s.viewer.session_id == other)
+        s.wait(lambda: controls.chosen_plan() == "rotated")
+        assert controls.plan_ids.get(controls.edit_plan.value) == "cluttered"
