@@ -25,6 +25,14 @@ from core.geometry import Pose2
 from core.hough import RectangleFit
 
 WALLS = ("right", "top", "left", "bottom")
+
+
+def _out(value: float) -> float:
+    """A map coordinate as written: to the micrometre (or microradian), so a frame change's
+    rounding (``1.5e-16`` for the origin, ``1.9500000000000002``) does not show; no ``-0.0``."""
+    return round(float(value), 6) + 0.0
+
+
 #: Outward normal of each wall in the space's frame.
 _NORMALS = {"right": (1.0, 0.0), "top": (0.0, 1.0), "left": (-1.0, 0.0), "bottom": (0.0, -1.0)}
 
@@ -171,11 +179,11 @@ class Space:
         """SPEC §5 room entry."""
         return {
             "id": self.id,
-            "x": self.x,
-            "y": self.y,
-            "width": self.width,
-            "height": self.height,
-            "theta": self.theta,
+            "x": _out(self.x),
+            "y": _out(self.y),
+            "width": _out(self.width),
+            "height": _out(self.height),
+            "theta": _out(self.theta),
             "votes": self.votes,
             "points": self.points,
             "walls_seen": {w: bool(s) for w, s in zip(WALLS, self.supported, strict=True)},
@@ -214,10 +222,10 @@ class Passage:
             "from": self.origin,
             "to": self.dest,
             "wall": self.wall,
-            "offset": self.offset,
-            "width": self.width,
-            "x": self.x,
-            "y": self.y,
+            "offset": _out(self.offset),
+            "width": _out(self.width),
+            "x": _out(self.x),
+            "y": _out(self.y),
             "traversable": self.traversable,
         }
 

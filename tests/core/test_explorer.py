@@ -33,8 +33,12 @@ def test_every_builtin_plan_is_explored_to_the_end(name: str) -> None:
     m = explorer.map_dict()
     json.dumps(m, allow_nan=False)  # no NaN or infinity anywhere
     assert m["format"] == "roomgraph.map/1"
-    assert abs(m["rooms"][0]["x"]) < 1e-9 and abs(m["rooms"][0]["y"]) < 1e-9  # the map origin
-    assert abs(m["rooms"][0]["theta"]) < 1e-9  # and its axes
+    # The map origin and its axes, exactly: coordinates are written to the micrometre, so a
+    # frame change's rounding (1.5e-16) does not show.
+    assert (m["rooms"][0]["x"], m["rooms"][0]["y"], m["rooms"][0]["theta"]) == (0.0, 0.0, 0.0)
+    for item in [*m["rooms"], *m["passages"]]:
+        for key in ("x", "y", "width"):
+            assert item[key] == round(item[key], 6) and str(item[key]) != "-0.0"
     score = score_map(m, Truth.from_plan(plan))
     assert score.room_recall > 0 and score.room_precision is not None
     # Every sample says which space the robot was in; every room is traced to its true room,
