@@ -152,19 +152,28 @@ def _explore(args: argparse.Namespace) -> int:
         score = score_map(result, loaded.truth)
         centre, traced = score.mean_centre_error, score.mean_traced_centre_error
         found = (
-            f"rooms {len(score.matched)}/{len(result['rooms'])} matched of "
-            f"{loaded.truth.n_rooms} true, doors {len(score.door_matches)}/"
-            f"{len(result['passages'])} matched of {loaded.truth.n_doors} true, mean centre "
-            f"error {'n/a' if centre is None else f'{centre:.2f} m'} (every room against "
+            f"{_count(len(result['rooms']), 'room')} mapped, {len(score.matched)} of "
+            f"{_count(loaded.truth.n_rooms, 'true room')} matched; "
+            f"{_count(len(result['passages']), 'passage')}, {len(score.door_matches)} of "
+            f"{_count(loaded.truth.n_doors, 'true door')} matched; mean "
+            f"centre error {'n/a' if centre is None else f'{centre:.2f} m'} (every room against "
             f"the one it was mapped in: {'n/a' if traced is None else f'{traced:.2f} m'})"
         )
     else:
-        found = f"rooms {len(result['rooms'])}, passages {len(result['passages'])} (no truth)"
+        found = (
+            f"{_count(len(result['rooms']), 'room')} mapped, "
+            f"{_count(len(result['passages']), 'passage')} (no truth)"
+        )
     sys.stderr.write(
         f"{loaded.name}: {found}, final pose error {errors['corrected']:.2f} m (odometry "
         f"{errors['odometry']:.2f} m), {events} events in {cpu:.1f} s CPU ({explorer.reason})\n"
     )
     return 0
+
+
+def _count(n: int, what: str) -> str:
+    """``1 room``, ``2 rooms``."""
+    return f"{n} {what}{'' if n == 1 else 's'}"
 
 
 def _serve(args: argparse.Namespace) -> int:
