@@ -90,7 +90,7 @@ def fit_job_from_json(raw: bytes) -> FitJob | None:
     if (
         type(data) is not dict
         or not data.keys() <= _FIT_KEYS
-        or duplicate_key_path(raw) is not None
+        or duplicate_key_path(raw, data) is not None
     ):
         return None
     points = data.get("points")

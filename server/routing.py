@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import re
-from collections import Counter
 from collections.abc import Callable, Coroutine
 from typing import Any
 
@@ -38,23 +37,34 @@ class _Pairs(list[tuple[str, Any]]):
     """An object decoded as its list of (key, value) pairs, duplicates kept."""
 
 
-def duplicate_key_path(body: bytes) -> list[str | int] | None:
+def duplicate_key_path(body: bytes, parsed: Any) -> list[str | int] | None:
     """The path to the first key given twice in one object of ``body``, or None.
 
-    Cheap when no key name occurs twice anywhere in the body (a ``POST /fit`` body): the
-    full decode with every object's pairs runs only when one does.
+    ``parsed`` is ``body`` decoded by a parser that keeps the last of two equal keys: its
+    objects hold fewer keys than the body names exactly when one was given twice. Cheap
+    when no key is spelt twice anywhere in the body (a ``POST /fit`` body); only a body
+    with a duplicate is decoded again, every pair kept, to find where.
     """
-    keys = Counter(_key(m.group(1)) for m in _STRING.finditer(body) if m.group(2))
-    if not keys or max(keys.values()) < 2:
+    keys = [token for token, colon in _STRING.findall(body) if colon]
+    if len(set(keys)) == len(keys) and not any(b"\\" in k for k in keys):
+        return None
+    if _count_keys(parsed) == len(keys):
         return None
     tree = json.loads(body, object_pairs_hook=_Pairs)
     return _find_duplicate(tree, [])
 
 
-def _key(token: bytes) -> str:
-    """A key token as its name: ``"\\u0061"`` and ``"a"`` are one key."""
-    name: str = json.loads(token) if b"\\" in token else token[1:-1].decode("utf-8", "replace")
-    return name
+def _count_keys(node: Any) -> int:
+    """How many keys the objects in ``node`` hold, all levels down."""
+    count, stack = 0, [node]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, dict):
+            count += len(item)
+            stack.extend(v for v in item.values() if isinstance(v, (dict, list)))
+        elif isinstance(item, list):
+            stack.extend(v for v in item if isinstance(v, (dict, list)))
+    return count
 
 
 def _find_duplicate(node: Any, path: list[str | int]) -> list[str | int] | None:
@@ -84,7 +94,7 @@ class FastJSONRequest(Request):
                 parsed = pydantic_core.from_json(body)
             except ValueError:
                 parsed = json.loads(body)  # raises the error FastAPI expects
-            path = duplicate_key_path(body)
+            path = duplicate_key_path(body, parsed)
             if path is not None:
                 raise DuplicateKeyError(body.decode("utf-8", "replace"), path)
             self._json = parsed

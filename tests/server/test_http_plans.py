@@ -248,4 +248,4 @@ def test_a_key_given_twice_is_refused_naming_where(client: TestClient) -> None:
     ],
 )
 def test_duplicate_key_paths(body: bytes, path: list[str | int] | None) -> None:
-    assert duplicate_key_path(body) == path
+    assert duplicate_key_path(body, json.loads(body)) == path
