@@ -45,7 +45,15 @@ from core.events import Event, EventKind
 from core.floorplan import FloorPlan
 from core.geometry import Pose2, wrap_angle
 from core.hough import HoughGrid, fit_rectangle
-from core.mapper import WALLS, HybridMap, Passage, Space, anchor_delta, place_passage
+from core.mapper import (
+    WALLS,
+    HybridMap,
+    Passage,
+    Space,
+    anchor_delta,
+    map_number,
+    place_passage,
+)
 from core.robot import OdometryModel, Robot, RobotState
 from core.sonar import SonarModel, SonarSpec, rotating_sonar, simulate_scan, six_sonar_ring
 from core.sweeps import square_on_walls, sweep_axes
@@ -505,8 +513,10 @@ class Explorer:
             "format": "roomgraph.map/1",
             "name": self.name,
             **self.map.in_frame(frame).to_dict(),
-            "map_to_world": self.map_to_world.to_dict(),
-            "odom_to_world": self.state.odom_origin.to_dict(),
+            "map_to_world": {k: map_number(v) for k, v in self.map_to_world.to_dict().items()},
+            "odom_to_world": {
+                k: map_number(v) for k, v in self.state.odom_origin.to_dict().items()
+            },
             "options": self.options.to_dict(),
             "trajectory": {
                 "distance": list(traj.distance),

@@ -27,7 +27,7 @@ from core.hough import RectangleFit
 WALLS = ("right", "top", "left", "bottom")
 
 
-def _out(value: float) -> float:
+def map_number(value: float) -> float:
     """A map coordinate as written: to the micrometre (or microradian), so a frame change's
     rounding (``1.5e-16`` for the origin, ``1.9500000000000002``) does not show; no ``-0.0``."""
     return round(float(value), 6) + 0.0
@@ -179,11 +179,11 @@ class Space:
         """SPEC §5 room entry."""
         return {
             "id": self.id,
-            "x": _out(self.x),
-            "y": _out(self.y),
-            "width": _out(self.width),
-            "height": _out(self.height),
-            "theta": _out(self.theta),
+            "x": map_number(self.x),
+            "y": map_number(self.y),
+            "width": map_number(self.width),
+            "height": map_number(self.height),
+            "theta": map_number(self.theta),
             "votes": self.votes,
             "points": self.points,
             "walls_seen": {w: bool(s) for w, s in zip(WALLS, self.supported, strict=True)},
@@ -222,10 +222,10 @@ class Passage:
             "from": self.origin,
             "to": self.dest,
             "wall": self.wall,
-            "offset": _out(self.offset),
-            "width": _out(self.width),
-            "x": _out(self.x),
-            "y": _out(self.y),
+            "offset": map_number(self.offset),
+            "width": map_number(self.width),
+            "x": map_number(self.x),
+            "y": map_number(self.y),
             "traversable": self.traversable,
         }
 

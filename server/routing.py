@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 import re
-from collections.abc import Callable, Coroutine
+from collections.abc import Callable, Coroutine, Iterable
 from typing import Any
 
 import pydantic_core
@@ -29,8 +29,17 @@ class DuplicateKeyError(json.JSONDecodeError):
     """A JSON object with a key twice; ``path`` leads to the key (``["rooms", 2, "x"]``)."""
 
     def __init__(self, doc: str, path: list[str | int]) -> None:
-        super().__init__(f"duplicate key {path[-1]!r} in an object", doc, 0)
+        # Keys as JSON writes them (escaped), so that a lone surrogate can be answered.
+        path = [_printable(step) for step in path]
+        super().__init__(f"duplicate key {json.dumps(path[-1])} in an object", doc, 0)
         self.path = path
+
+
+def _printable(step: str | int) -> str | int:
+    """A path step that encodes as UTF-8: a lone surrogate escaped (``\\ud800``)."""
+    if isinstance(step, int):
+        return step
+    return step.encode("utf-8", "backslashreplace").decode("utf-8")
 
 
 class _Pairs(list[tuple[str, Any]]):
@@ -45,6 +54,9 @@ def duplicate_key_path(body: bytes, parsed: Any) -> list[str | int] | None:
     when no key is spelt twice anywhere in the body (a ``POST /fit`` body); only a body
     with a duplicate is decoded again, every pair kept, to find where.
     """
+    encoding = json.detect_encoding(body)
+    if encoding != "utf-8":  # UTF-16 or 32, which the standard library's parser takes
+        body = body.decode(encoding, "surrogatepass").encode("utf-8", "surrogatepass")
     keys = [token for token, colon in _STRING.findall(body) if colon]
     if len(set(keys)) == len(keys) and not any(b"\\" in k for k in keys):
         return None
@@ -68,19 +80,23 @@ def _count_keys(node: Any) -> int:
 
 
 def _find_duplicate(node: Any, path: list[str | int]) -> list[str | int] | None:
+    """The path to the first duplicate key under ``node`` (decoded with :class:`_Pairs`);
+    ``path`` leads to ``node`` and is extended and restored as the search goes down."""
     if isinstance(node, _Pairs):
         seen: set[str] = set()
         for key, _ in node:
             if key in seen:
                 return [*path, key]
             seen.add(key)
-        children: list[tuple[str | int, Any]] = list(node)
-    elif isinstance(node, list):
-        children = list(enumerate(node))
+        children: Iterable[tuple[str | int, Any]] = iter(node)
     else:
-        return None
+        children = enumerate(node)
     for step, child in children:
-        found = _find_duplicate(child, [*path, step])
+        if not isinstance(child, list):  # a number, a string, true, false or null
+            continue
+        path.append(step)
+        found = _find_duplicate(child, path)
+        path.pop()
         if found is not None:
             return found
     return None

@@ -107,8 +107,8 @@ class Controls:
     plan_name: viser.GuiTextHandle
     plan_ids: dict[str, str] = field(default_factory=dict)
     _last: dict[str, str] = field(default_factory=dict)
-    #: Whether the editor's plan list has been set to the first plan explored; after that it
-    #: keeps whatever is chosen in it.
+    #: Whether the editor's plan list was set to a plan explored, or chosen by hand; after
+    #: that it keeps whatever is chosen in it (offer_to_edit).
     _edit_plan_set: bool = False
 
     def options(self) -> dict[str, Any]:
@@ -167,11 +167,21 @@ class Controls:
         for label, pid in self.plan_ids.items():
             if pid == selected:
                 self.plan.value = label  # type: ignore[misc]  # viser types it read-only
-                if not self._edit_plan_set and label in editable:
-                    # At first the editor offers the plan being explored, not the first in
-                    # its list.
-                    self.edit_plan.value = label  # type: ignore[misc]
-                    self._edit_plan_set = True
+
+    def offer_to_edit(self, plan_id: str) -> None:
+        """Show ``plan_id`` (a session's plan) in the editor's list, unless a plan was
+        chosen there or offered before: at first the editor offers the plan explored, not
+        the first in its list."""
+        if self._edit_plan_set:
+            return
+        for label, pid in self.plan_ids.items():
+            if pid == plan_id and label in self.edit_plan.options:
+                self.edit_plan.value = label  # type: ignore[misc]  # viser types it read-only
+                self._edit_plan_set = True
+
+    def edit_plan_chosen(self) -> None:
+        """A plan was picked in the editor's list by hand: no offer replaces it."""
+        self._edit_plan_set = True
 
     def show_plan_name(self, name: str) -> None:
         self.plan_name.value = name  # type: ignore[misc]
@@ -271,6 +281,7 @@ def build(viewer: Viewer) -> Controls:
         handle.on_update(callback)
 
     user_change(session, "watch", lambda _: viewer.watch_chosen(session.value))
+    edit_plan.on_update(lambda event: c.edit_plan_chosen() if event.client is not None else None)
     change(follow, "follow", lambda _: viewer.set_follow(bool(follow.value)))
     click(refresh, "refresh", lambda _: viewer.refresh_plans())
     click(new, "new session", lambda _: viewer.new_session(c.chosen_plan(), c.options()))

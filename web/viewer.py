@@ -266,6 +266,7 @@ class Viewer:
         self.session_status = str(initial.get("status", ""))
         if self._controls is not None and initial.get("plan") != "inline":
             self._controls.show_plans(self.source.plans(), str(initial.get("plan")))
+            self._controls.offer_to_edit(str(initial.get("plan")))
         if self._drawer is not None:
             self._drawer.clear()
         if world is not self._world_drawn:

@@ -153,10 +153,12 @@ def test_unknown_routes_and_methods(client: TestClient) -> None:
 
 
 def test_inline_plans_with_huge_or_odd_values(client: TestClient) -> None:
+    fmt = "roomgraph.floorplan/1"  # each plan is refused for what is odd in it, not this
     odd: list[dict[str, Any]] = [
-        {"plan": {"name": "x", "rooms": [], "start": {"x": 0, "y": 0}}},
+        {"plan": {"format": fmt, "name": "x", "rooms": [], "start": {"x": 0, "y": 0}}},
         {
             "plan": {
+                "format": fmt,
                 "name": " ",
                 "rooms": [{"id": "a", "x": 0, "y": 0, "width": 1, "height": 1}],
                 "start": {"x": 0, "y": 0},
@@ -164,6 +166,7 @@ def test_inline_plans_with_huge_or_odd_values(client: TestClient) -> None:
         },
         {
             "plan": {
+                "format": fmt,
                 "name": "x",
                 "rooms": [{"id": "a", "x": 1e9, "y": 0, "width": 1, "height": 1}],
                 "start": {"x": 0, "y": 0},
@@ -171,6 +174,7 @@ def test_inline_plans_with_huge_or_odd_values(client: TestClient) -> None:
         },
         {
             "plan": {
+                "format": fmt,
                 "name": "x",
                 "rooms": [{"id": "a", "x": 0, "y": 0, "width": 1, "height": 1, "theta": 4.0}],
                 "start": {"x": 0, "y": 0},
@@ -182,6 +186,8 @@ def test_inline_plans_with_huge_or_odd_values(client: TestClient) -> None:
     for body in odd:
         response = client.post("/sessions", json=body)
         assert response.status_code in (404, 422), (body, response.text)
+        detail = response.json()["detail"]
+        assert not any(item["loc"][-1] == "format" for item in detail if isinstance(item, dict))
 
 
 def test_a_body_that_is_not_json_is_named_as_such(client: TestClient) -> None:

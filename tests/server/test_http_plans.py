@@ -224,7 +224,7 @@ def test_a_key_given_twice_is_refused_naming_where(client: TestClient) -> None:
         (item,) = response.json()["detail"]
         where = ["rooms", 1, "width"] if path == "/plans" else ["plan", "rooms", 1, "width"]
         assert item["loc"] == ["body", *where]
-        assert item["msg"] == "duplicate key 'width' in an object"
+        assert item["msg"] == 'duplicate key "width" in an object'
     assert (
         client.post(
             "/plans", content=text, headers={"content-type": "application/json"}
@@ -234,6 +234,24 @@ def test_a_key_given_twice_is_refused_naming_where(client: TestClient) -> None:
     fit = '{"points": [[0,0],[1,0],[1,1],[0,1]], "points": [[0,0],[2,0],[2,2],[0,2]]}'
     response = client.post("/fit", content=fit, headers={"content-type": "application/json"})
     assert response.status_code == 422 and response.json()["detail"][0]["loc"] == ["body", "points"]
+
+
+def test_a_key_twice_is_refused_in_any_encoding_and_named_even_when_unprintable(
+    client: TestClient,
+) -> None:
+    twice = json.dumps(TWO_ROOMS).replace('"width": 6.0,', '"width": 6.0, "width": 60.0,', 1)
+    # UTF-16, which the standard library's parser takes, scanned like UTF-8.
+    response = client.post(
+        "/plans", content=twice.encode("utf-16"), headers={"content-type": "application/json"}
+    )
+    assert response.status_code == 422, response.text
+    assert response.json()["detail"][0]["loc"] == ["body", "rooms", 1, "width"]
+    # A lone surrogate as the key: named escaped, not a failure to encode the answer.
+    odd = b'{"a": {"\\ud800": 1, "\\ud800": 2}}'
+    response = client.post("/plans", content=odd, headers={"content-type": "application/json"})
+    assert response.status_code == 422
+    (item,) = response.json()["detail"]
+    assert item["loc"] == ["body", "a", "\\ud800"] and "duplicate key" in item["msg"]
 
 
 @pytest.mark.parametrize(

@@ -33,7 +33,8 @@ def test_the_viewer_draws_a_session_stepped_through_the_api(service: ServiceFact
         s.wait(lambda: not s.viewer.state.dirty)  # drawn
         truth = s.client.get(f"/sessions/{sid}/map").json()
         state = s.viewer.state
-        assert state.map_to_world.to_dict() == pytest.approx(truth["map_to_world"])
+        # The map writes its numbers to the micrometre; the viewer has them from the events.
+        assert state.map_to_world.to_dict() == pytest.approx(truth["map_to_world"], abs=1e-6)
         assert sorted(state.final_rooms) == [r["id"] for r in truth["rooms"]]
         names = scene_names(s)
         assert {"/map/rooms/0", "/map/graph/node/0", "/map/robot", "/truth/walls/mesh"} <= names
@@ -256,4 +257,21 @@ def test_the_editor_offers_the_plan_explored_first_then_keeps_its_choice(
         other = s.create("rotated", seed=0)
         s.wait(lambda: s.viewer.session_id == other)
         s.wait(lambda: controls.chosen_plan() == "rotated")
+        assert controls.plan_ids.get(controls.edit_plan.value) == "cluttered"
+
+
+def test_a_plan_chosen_in_the_editor_before_any_session_is_kept(service: ServiceFactory) -> None:
+    with service() as s:
+        controls = s.viewer._controls
+        assert controls is not None
+        v = s.viewer
+        # "refresh plan list" before any session offers nothing to the editor ...
+        v.call(lambda: v.refresh_plans()).result(10)
+        # ... and a plan picked there by hand (the GUI calls edit_plan_chosen) stays.
+        label = next(k for k, pid in controls.plan_ids.items() if pid == "cluttered")
+        controls.edit_plan.value = label  # type: ignore[misc]
+        controls.edit_plan_chosen()
+        sid = s.create("paper_floor", seed=0)
+        s.wait(lambda: s.viewer.session_id == sid)
+        s.wait(lambda: controls.chosen_plan() == "paper_floor")
         assert controls.plan_ids.get(controls.edit_plan.value) == "cluttered"
