@@ -77,11 +77,11 @@ _NUMBERS = frozenset((float, int))
 def fit_job_from_json(raw: bytes) -> FitJob | None:
     """A ``POST /fit`` body read straight into numpy, or None for any body it does not take.
 
-    A body that is plainly right (a JSON object of known keys, none twice; points a list of pairs of
-    numbers, finite and within ``COORD_LIMIT``; a grid ``GridIn`` takes; ``canonical`` a
-    boolean) gives what ``FitIn`` would give, in a third of the time: the points never become
-    pydantic values. Everything else is None, for ``FitIn`` to validate and to say precisely
-    what is wrong and where.
+    A body that is plainly right (a JSON object of known keys, none twice; points a list of
+    pairs of numbers, finite and within ``COORD_LIMIT``; a grid ``GridIn`` takes;
+    ``canonical`` a boolean) gives what ``FitIn`` would give, in a third of the time: the
+    points never become pydantic values. Everything else is None, for ``FitIn`` to validate
+    and to say precisely what is wrong and where.
     """
     try:
         data = pydantic_core.from_json(raw)

@@ -281,7 +281,12 @@ def build(viewer: Viewer) -> Controls:
         handle.on_update(callback)
 
     user_change(session, "watch", lambda _: viewer.watch_chosen(session.value))
-    edit_plan.on_update(lambda event: c.edit_plan_chosen() if event.client is not None else None)
+
+    def edit_plan_picked(event: viser.GuiEvent[Any]) -> None:
+        if event.client is not None:  # by hand, not set by the viewer
+            c.edit_plan_chosen()
+
+    edit_plan.on_update(edit_plan_picked)
     change(follow, "follow", lambda _: viewer.set_follow(bool(follow.value)))
     click(refresh, "refresh", lambda _: viewer.refresh_plans())
     click(new, "new session", lambda _: viewer.new_session(c.chosen_plan(), c.options()))
