@@ -11,6 +11,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from core.floorplan import FloorPlan, builtin_plans
+from core.robot import ROBOT_RADIUS
+from core.world import World
 from server.convert import plan_from_schema, plan_from_stored, plan_to_schema
 from server.errors import Conflict, NotFound, problems_error, quoted_id
 from server.schemas import FloorPlanIn, PlanOut, PlanSummary
@@ -52,7 +54,8 @@ class PlanService:
         """The plan of a request body, or a 422 listing every problem.
 
         Plans over ``max_plan_rooms`` rooms are refused too (this service's limit, below
-        core's).
+        core's), and so is a start where the robot does not fit: every session explores with
+        a robot of radius :data:`~core.robot.ROBOT_RADIUS`, so no session could start there.
         """
         where = list(where or ["body"])
         if len(body.rooms) > self.max_rooms:
@@ -64,7 +67,11 @@ class PlanService:
                 where,
                 "invalid floor plan: too many rooms",
             )
-        return plan_from_schema(body, where)
+        plan = plan_from_schema(body, where)
+        problem = start_problem(plan)
+        if problem is not None:
+            raise problems_error([problem], where, "invalid floor plan: no room for the robot")
+        return plan
 
     def _row(self, plan_id: str) -> StoredPlan:
         row = self.store.get(plan_id)
@@ -100,6 +107,20 @@ class PlanService:
             raise Conflict(
                 f"plan {plan_id!r} is built in and read-only; POST /plans a copy to change it"
             )
+
+
+def start_problem(plan: FloorPlan, radius: float = ROBOT_RADIUS) -> str | None:
+    """Why a robot of ``radius`` [m] cannot stand at ``plan``'s start, or None if it can."""
+    start = plan.start
+    world = World.from_plan(plan)
+    if not world.collides(start, radius):
+        return None
+    gap = world.clearance(start.x, start.y)
+    return (
+        f"start: a robot of radius {radius} m does not fit at ({start.x:g}, {start.y:g}): "
+        f"the nearest wall or obstacle edge is {gap:.3f} m from it; move the start at least "
+        f"{radius} m from every wall and obstacle"
+    )
 
 
 def _summary(

@@ -120,6 +120,45 @@ def test_overlapping_rooms_are_refused(client: TestClient) -> None:
     assert any("overlaps" in item["msg"] for item in response.json()["detail"])
 
 
+@pytest.mark.parametrize(
+    ("start", "gap"),
+    [
+        ({"x": -3.9, "y": 0.0}, "0.100"),  # 0.1 m from the hall's west wall
+        ({"x": 2.0, "y": 4.45}, "0.150"),  # 0.15 m above the lab's obstacle
+    ],
+)
+def test_a_start_with_no_room_for_the_robot_is_refused_everywhere(
+    client: TestClient, start: dict[str, float], gap: str
+) -> None:
+    # SPEC §2 only asks for a start inside a room and off the obstacles; every session's robot
+    # has a radius of 0.25 m, so a plan that leaves it less could be stored but never explored.
+    tight = copy.deepcopy(TWO_ROOMS)
+    tight["start"] = {**start, "theta": 0.0}
+    created = client.post("/plans", json=tight)
+    assert created.status_code == 422
+    [item] = created.json()["detail"]
+    assert item["loc"] == ["body", "start"]
+    assert "radius 0.25 m does not fit" in item["msg"] and f"{gap} m from it" in item["msg"]
+
+    stored = client.post("/plans", json=TWO_ROOMS).json()
+    replaced = client.put(f"/plans/{stored['id']}", json=tight)
+    assert replaced.status_code == 422
+    assert client.get(f"/plans/{stored['id']}").json() == stored  # the stored plan is kept
+
+    inline = client.post("/sessions", json={"plan": tight})
+    assert inline.status_code == 422
+    assert [i["loc"] for i in inline.json()["detail"]] == [["body", "plan", "start"]]
+
+
+def test_a_start_just_clear_of_the_wall_is_accepted(client: TestClient) -> None:
+    edge = copy.deepcopy(TWO_ROOMS)
+    edge["start"] = {"x": -3.75, "y": 0.0, "theta": 0.0}  # the robot's radius from the wall
+    created = client.post("/plans", json=edge)
+    assert created.status_code == 201, created.text
+    session = client.post("/sessions", json={"plan": created.json()["id"]})
+    assert session.status_code == 201, session.text
+
+
 def test_room_and_plan_limits(settings_for: Callable[..., Settings], serve_app: Serve) -> None:
     with serve_app(settings_for(max_plan_rooms=1, max_plans=1)) as client:
         too_many_rooms = client.post("/plans", json=TWO_ROOMS)
