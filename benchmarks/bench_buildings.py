@@ -68,6 +68,8 @@ def pooled(runs: Sequence[RunResult]) -> dict[str, float | None]:
     return {
         "room_recall": _ratio(_sum(ok, "rooms_matched"), _sum(ok, "truth_rooms")),
         "room_precision": _ratio(_sum(ok, "rooms_matched"), _sum(ok, "map_rooms_scored")),
+        "coverage": _ratio(_sum(ok, "rooms_entered"), _sum(ok, "truth_rooms")),
+        "entered_recall": _ratio(_sum(ok, "entered_matched"), _sum(ok, "rooms_entered")),
         "door_recall": _ratio(_sum(ok, "doors_matched"), _sum(ok, "truth_doors")),
         "door_precision": _ratio(_sum(ok, "doors_matched"), _sum(ok, "passages_scored")),
         "all_room_recall": _ratio(
@@ -86,9 +88,10 @@ def _f(value: float | None, digits: int = 2) -> str:
 def table(report: Report) -> tuple[list[str], dict[str, Any]]:
     """The per-floor lines of a report and the pooled figures."""
     lines = [
-        f"| {'floor':26} | rooms | doors | map rooms | room R | room P | door R | door P "
-        "| all rooms R | all doors R | finished | events | CPU s (max) | pose m |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        f"| {'floor':26} | rooms | doors | map rooms | room R | room P | entered | entered R "
+        "| door R | door P | all rooms R | all doors R | finished | events | CPU s (max) "
+        "| pose m |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for world in report.worlds:
         ok = [r for r in world.runs if r.ok]
@@ -103,6 +106,7 @@ def table(report: Report) -> tuple[list[str], dict[str, Any]]:
         lines.append(
             f"| {world.name:26} | {ok[0].row['truth_rooms']} | {ok[0].row['truth_doors']} | "
             f"{_f(m['map_rooms'], 1)} | {_f(p['room_recall'])} | {_f(p['room_precision'])} | "
+            f"{_f(p['coverage'])} | {_f(p['entered_recall'])} | "
             f"{_f(p['door_recall'])} | {_f(p['door_precision'])} | "
             f"{_f(p['all_room_recall'])} | {_f(p['all_door_recall'])} | "
             f"{finished}/{len(world.runs)} | {_f(m['events'], 0)} | {_f(m['cpu_s'], 1)} "
@@ -124,7 +128,8 @@ def table(report: Report) -> tuple[list[str], dict[str, Any]]:
         totals["costliest_cpu_s"] = float(costly.row["cpu_s"])
     lines.append(
         f"| {'all (pooled)':26} | | | | {_f(totals['room_recall'])} | "
-        f"{_f(totals['room_precision'])} | {_f(totals['door_recall'])} | "
+        f"{_f(totals['room_precision'])} | {_f(totals['coverage'])} | "
+        f"{_f(totals['entered_recall'])} | {_f(totals['door_recall'])} | "
         f"{_f(totals['door_precision'])} | {_f(totals['all_room_recall'])} | "
         f"{_f(totals['all_door_recall'])} | {totals['finished']}/{totals['runs']} | | | |"
     )
@@ -138,6 +143,10 @@ def verdict(totals: dict[str, Any]) -> list[str]:
         value = totals.get(key)
         ok = value is not None and value >= target
         out.append(f"  {key:16} {_f(value):>6}  target >= {target:.2f}  {'PASS' if ok else 'FAIL'}")
+    out.append(
+        f"  {'split':16} rooms entered {_f(totals.get('coverage'))} of the true, "
+        f"{_f(totals.get('entered_recall'))} of those matched (no target)"
+    )
     done = totals["finished"] == totals["runs"]
     out.append(
         f"  {'every run done':16} {totals['finished']:>3}/{totals['runs']}  target all  "

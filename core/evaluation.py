@@ -35,9 +35,11 @@ Rows
 ``distance_m``, ``floor_area_m2`` (the plan's rooms, or the map's free cells); ``truth``
 (``"plan"``, ``"benchmark"``, ``"none"``), ``map_rooms``, ``map_passages``; against the
 scored truth: ``truth_rooms``, ``truth_doors``, ``rooms_matched`` (IoU ≥ 0.5, one to one),
-``map_rooms_scored`` (map rooms less those matching only ignored rooms: the precision's
-denominator), ``doors_matched`` (within 0.5 m), ``passages_scored``, ``room_recall``,
-``room_precision``, ``door_recall``, ``door_precision``, ``edge_recall``, ``edge_precision``,
+``rooms_entered`` (true rooms the robot's true track came into), ``entered_matched`` (of
+those, the ones matched), ``map_rooms_scored`` (map rooms less those matching only ignored
+rooms: the precision's denominator), ``doors_matched`` (within 0.5 m), ``passages_scored``,
+``room_recall``, ``room_precision``, ``coverage`` (entered / true rooms), ``entered_recall``
+(matched / entered), ``door_recall``, ``door_precision``, ``edge_recall``, ``edge_precision``,
 ``mean_centre_error_m``, ``mean_size_error_m``, ``mean_traced_centre_error_m`` (every map
 room against the true room the robot was in while mapping it); against every true room:
 ``all_truth_rooms``, ``all_truth_doors``, ``all_room_recall``, ``all_room_precision``,
@@ -117,11 +119,15 @@ ROW_FIELDS = (
     "truth_rooms",
     "truth_doors",
     "rooms_matched",
+    "rooms_entered",
+    "entered_matched",
     "map_rooms_scored",
     "doors_matched",
     "passages_scored",
     "room_recall",
     "room_precision",
+    "coverage",
+    "entered_recall",
     "door_recall",
     "door_precision",
     "edge_recall",
@@ -301,12 +307,18 @@ def run_one(
         "truth_rooms": scored.n_truth_rooms if has_truth else None,
         "truth_doors": scored.n_truth_doors if has_truth else None,
         "rooms_matched": len(scored.matched) if has_truth else None,
+        "rooms_entered": len(scored.entered) if has_truth else None,
+        "entered_matched": len(set(scored.entered) & {m.truth_id for m in scored.matched})
+        if has_truth
+        else None,
         "map_rooms_scored": scored.n_map_rooms - len(scored.ignored_map_rooms)
         if has_truth
         else None,
         "doors_matched": len(scored.door_matches) if has_truth else None,
         "passages_scored": scored.n_passages - len(scored.ignored_passages) if has_truth else None,
         **_score_fields(scored if has_truth else None, ""),
+        "coverage": _num(scored.coverage) if has_truth else None,
+        "entered_recall": _num(scored.entered_recall) if has_truth else None,
         "edge_recall": _num(scored.edge_recall) if has_truth else None,
         "edge_precision": _num(scored.edge_precision) if has_truth else None,
         "mean_centre_error_m": _num(scored.mean_centre_error),
@@ -721,6 +733,8 @@ _RUN_COLUMNS = (
     ("truth_rooms", "true rooms", 0),
     ("room_recall", "room R", 2),
     ("room_precision", "room P", 2),
+    ("coverage", "entered", 2),
+    ("entered_recall", "entered R", 2),
     ("door_recall", "door R", 2),
     ("door_precision", "door P", 2),
     ("mean_centre_error_m", "centre m", 2),
@@ -762,19 +776,23 @@ def _report_md(
         "Occupancy-map worlds are scored against their benchmark truth (rooms of at least "
         "4 m² filling at least 0.9 of their rectangle; the other rooms and their doors count "
         "neither way); `metrics.csv` also scores them against every room (`all_*`). "
-        "*finished*: explored to completion within the budget. *pose m*: final position "
-        "error of the corrected pose, *odom m* of odometry. CPU time is the exploration's.",
+        "*finished*: explored to completion within the budget. *entered*: the share of true "
+        "rooms the robot's true track came into; *entered R*: the share of those a map room "
+        "matched. *pose m*: final position error of the corrected pose, *odom m* of odometry. "
+        "CPU time is the exploration's.",
         "",
         "## Summary",
         "",
-        "| world | runs | finished | room R | room P | door R | door P | pose m | odom m | CPU s |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| world | runs | finished | room R | room P | entered | entered R | door R | door P "
+        "| pose m | odom m | CPU s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in summaries:
         m = s.means
         lines.append(
             f"| {_md_escape(s.name)} | {m['ok']}/{m['runs']} | {_cell(m['finished'])} | "
             f"{_cell(m['room_recall'])} | {_cell(m['room_precision'])} | "
+            f"{_cell(m['coverage'])} | {_cell(m['entered_recall'])} | "
             f"{_cell(m['door_recall'])} | {_cell(m['door_precision'])} | "
             f"{_cell(m['final_pose_error_corrected_m'])} | "
             f"{_cell(m['final_pose_error_odom_m'])} | {_cell(m['cpu_s'], 1)} |"

@@ -30,6 +30,13 @@ room the robot truly stood in for most of its samples in that space, and its **t
 error** is the distance between the two centres, whatever their overlap. That is the map's
 error as the simulator knows it, over every room mapped.
 
+The trajectory's true poses also tell which true rooms the robot **entered** (a sample lies
+in the room). ``coverage`` is entered / true rooms and ``entered_recall`` the share of the
+entered rooms a map room matched. Recall is their product (less any room matched without
+being entered, which an explorer that maps spaces from inside rarely makes), so the two say
+whether a poor recall comes from where the robot went or from what it made of the rooms it
+went through.
+
 Doors and edges
 ---------------
 Every map passage (explored or not) is a door seen by the map; it matches a true door whose
@@ -1282,6 +1289,12 @@ class MapScore:
         through the trajectory's ``space`` (empty without it).
     mean_traced_centre_error, median_traced_centre_error : float or None, m
         Over :attr:`traced`.
+    entered : tuple of str
+        The true rooms a true trajectory sample lies in (empty without a trajectory).
+    coverage : float or None
+        Entered / true rooms; ``None`` without a trajectory or without true rooms.
+    entered_recall : float or None
+        Matched entered rooms / entered rooms; ``None`` when none was entered.
     n_passages, n_truth_doors : int
         Passages in the map (explored or not) and doors in the truth.
     door_precision, door_recall : float or None
@@ -1323,6 +1336,9 @@ class MapScore:
     traced: tuple[tuple[int, str, float], ...]
     mean_traced_centre_error: float | None
     median_traced_centre_error: float | None
+    entered: tuple[str, ...]
+    coverage: float | None
+    entered_recall: float | None
     n_passages: int
     n_truth_doors: int
     door_precision: float | None
@@ -1444,6 +1460,21 @@ def _traced(doc: _Map, truth: Truth, poses: Sequence[Pose2]) -> tuple[tuple[int,
         centre = truth._centroids[j]
         error = math.hypot(pose.x - centre[0], pose.y - centre[1])
         out.append((room_doc.id, truth.room_ids[j], error))
+    return tuple(out)
+
+
+def _entered(doc: _Map, truth: Truth) -> tuple[str, ...] | None:
+    """The true rooms a true trajectory sample lies in; ``None`` without a trajectory."""
+    traj = doc.trajectory
+    if traj is None or not len(traj.distance):
+        return None
+    xy = traj.true[:, :2]
+    out = []
+    for j, poly in enumerate(truth.room_polygons):
+        lo, hi = truth._boxes[j, :2], truth._boxes[j, 2:]
+        near = ((xy >= lo) & (xy <= hi)).all(axis=1)
+        if near.any() and points_in_polygon(xy[near], poly).any():
+            out.append(truth.room_ids[j])
     return tuple(out)
 
 
@@ -1629,6 +1660,8 @@ def score_map(
         )
 
     traced = _traced(doc, truth, poses)
+    entered = _entered(doc, truth)
+    matched_ids = {truth.room_ids[j] for j in matched_cols}
     centre = [m.centre_error for m in matches]
     size = [m.size_error for m in matches]
     theta = [m.theta_error_deg for m in matches if m.theta_error_deg is not None]
@@ -1654,6 +1687,11 @@ def score_map(
         traced=traced,
         mean_traced_centre_error=_mean([t[2] for t in traced]),
         median_traced_centre_error=_median([t[2] for t in traced]),
+        entered=entered or (),
+        coverage=None if entered is None else _ratio(len(entered), truth.n_rooms),
+        entered_recall=None
+        if entered is None
+        else _ratio(sum(r in matched_ids for r in entered), len(entered)),
         n_passages=len(doc.passages),
         n_truth_doors=truth.n_doors,
         door_precision=_ratio(len(door_pairs), len(doc.passages) - len(ignored_passages)),

@@ -62,6 +62,11 @@ def test_pool_runs_every_world_and_seed_in_order(pooled: Report) -> None:
         assert row["map_rooms"] >= 1 and row["truth_rooms"] >= 1
         assert 0 <= row["room_recall"] <= 1 and row["all_room_recall"] == row["room_recall"]
         assert row["final_pose_error_corrected_m"] is not None
+        # The robot explores every room of these small plans from inside: it came into each,
+        # so the recall is all the rooms entered that the map got right.
+        assert row["rooms_entered"] == row["truth_rooms"] and row["coverage"] == 1.0
+        assert row["entered_matched"] == row["rooms_matched"]
+        assert row["entered_recall"] == pytest.approx(row["room_recall"])
     assert [s.world for s in pooled.worlds] == WORLDS
     assert all(s.means["ok"] == SEEDS and s.means["finished"] == 1.0 for s in pooled.worlds)
 
@@ -120,6 +125,7 @@ def test_report_files(pooled: Report) -> None:
     traced = pooled.runs[0].row["mean_traced_centre_error_m"]
     assert traced is not None and float(rows[0]["mean_traced_centre_error_m"]) == traced
     assert "| traced m |" in md and f"| {traced:.2f} |" in md
+    assert "| entered | entered R |" in md and float(rows[0]["coverage"]) == 1.0
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["format"] == "roomgraph.eval/1" and doc["seeds"] == SEEDS
     assert doc["timing_fields"] == list(TIMING_FIELDS)

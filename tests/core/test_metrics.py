@@ -662,6 +662,43 @@ def test_a_room_mapped_too_far_off_to_match_is_still_traced_through_the_trajecto
     assert score.mean_traced_centre_error is None
 
 
+def test_coverage_and_recall_of_the_rooms_entered_split_the_recall() -> None:
+    # Three 4 m rooms in a row. The robot truly goes through a and b only; the map matches a
+    # (entered) and c (seen, never entered) and puts b 3 m off.
+    square = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]])
+    truth = Truth(("a", "b", "c"), (square, square + [4.0, 0.0], square + [8.0, 0.0]))
+    doc = _empty_map()
+    doc["rooms"] = [
+        {"id": 0, "x": 2.0, "y": 2.0, "width": 4.0, "height": 4.0, "theta": 0.0},
+        {"id": 1, "x": 6.0, "y": 5.0, "width": 4.0, "height": 4.0, "theta": 0.0},
+        {"id": 2, "x": 10.0, "y": 2.0, "width": 4.0, "height": 4.0, "theta": 0.0},
+    ]
+    true = [[1.0, 1.0, 0.0], [3.0, 2.0, 0.0], [5.0, 2.0, 0.0], [6.0, 9.0, 0.0]]
+    doc["trajectory"] = {
+        "distance": [0.0, 2.0, 4.0, 11.0],
+        "true": true,
+        "odom": true,
+        "corrected": true,
+    }
+    doc["odom_to_world"] = {"x": 0.0, "y": 0.0, "theta": 0.0}
+    score = score_map(doc, truth)
+    assert sorted(m.truth_id for m in score.matched) == ["a", "c"]
+    assert score.room_recall == pytest.approx(2 / 3)
+    assert score.entered == ("a", "b")
+    assert score.coverage == pytest.approx(2 / 3)
+    assert score.entered_recall == pytest.approx(1 / 2)
+    out = score.to_dict()
+    assert out["entered"] == ["a", "b"] and out["entered_recall"] == pytest.approx(0.5)
+    # A track that never comes into a room covers nothing, and says nothing of the rest.
+    doc["trajectory"]["true"] = [[20.0, 20.0, 0.0]] * 4
+    score = score_map(doc, truth)
+    assert score.entered == () and score.coverage == 0.0 and score.entered_recall is None
+    # Without a trajectory, neither is known.
+    del doc["trajectory"]
+    score = score_map(doc, truth)
+    assert score.entered == () and score.coverage is None and score.entered_recall is None
+
+
 def test_missing_or_empty_trajectory_gives_no_pose_metrics() -> None:
     doc = _empty_map()
     assert score_map(doc, Truth((), ())).final_pose_error_odom is None
