@@ -28,6 +28,12 @@ TOLERANCE_FRAC = 0.10
 PAIR_TOLERANCE = 0.15
 #: Largest heading error [rad] a drift of the side range is taken to show.
 MAX_HEADING_ERROR = math.radians(15.0)
+#: A front or rear reading this much shorter than the wall ahead [m], whose beam meets a side
+#: wall before that wall, is taken for the echo of a door jamb in the side wall
+#: (:func:`jamb_echoes`).
+JAMB_SHORT = 0.25
+#: Beams within this of a wall's normal [rad] read that wall (as in the position fix).
+_AXIS_BEAM = math.radians(20)
 
 
 def heading_error_from_residuals(
@@ -170,3 +176,62 @@ def position_by_proportion(
             used[axis] = 1
     pose = space.pose @ Pose2(new[0], new[1], local.theta)
     return Fix(pose=pose, used_u=used[0], used_v=used[1], paired=(paired[0], paired[1]))
+
+
+def _facing(space: Space, angle: float) -> tuple[int, float] | None:
+    """The wall a beam at ``angle`` [rad] reads, as (index into ``WALLS``, angle off its
+    normal), or None for a beam more than 20° off every wall's normal."""
+    k = round(wrap_angle(angle - space.theta) / (math.pi / 2)) % 4
+    rel = wrap_angle(angle - space.theta - k * math.pi / 2)
+    return (k, rel) if abs(rel) < _AXIS_BEAM else None
+
+
+def jamb_echoes(
+    space: Space,
+    estimate: Pose2,
+    beams: Sequence[tuple[float, float | None]],
+    fov: float,
+) -> list[bool]:
+    """Per beam, whether its reading is better taken for a door jamb than for the wall ahead.
+
+    A sonar's beam is ``fov`` wide: driving along a wall at the follow distance, the front
+    beam's edge meets that side wall a few metres ahead, and a door in it has a jamb whose
+    edge echoes back (a convex edge echoes weakly, but over the whole beam). The reading is
+    then short of the wall ahead by however far the jamb stands from it, and a position fix
+    from it alone moves the robot by as much. A reading is suspect when it is more than
+    :data:`JAMB_SHORT` short of the wall ahead (at the ``estimate``, map frame), the beam meets
+    a side wall first, and no opposite reading adds up with it to the space's size (a pair
+    is trusted however far the estimate is off; see :func:`position_by_proportion`).
+
+    ``beams`` are as for :func:`position_by_proportion`.
+    """
+    local = estimate.relative_to(space.pose)
+    half = (space.width / 2, space.height / 2)
+    along = [_facing(space, angle) for angle, _ in beams]
+    ahead_of = [
+        None if f is None or d is None or not math.isfinite(d) else d * math.cos(f[1])
+        for f, (_, d) in zip(along, beams, strict=True)
+    ]
+    out = []
+    for f, d in zip(along, ahead_of, strict=True):
+        if f is None or d is None:
+            out.append(False)
+            continue
+        wall, _ = f
+        axis = wall % 2  # WALLS: right, top, left, bottom
+        sign = 1.0 if wall < 2 else -1.0
+        coord, across = (local.x, local.y) if axis == 0 else (local.y, local.x)
+        ahead = half[axis] - sign * coord
+        side = half[1 - axis] - abs(across)
+        short = d < ahead - JAMB_SHORT
+        side_first = side < ahead * math.tan(fov / 2)
+        opposite = (wall + 2) % 4
+        paired = any(
+            g is not None
+            and e is not None
+            and g[0] == opposite
+            and abs(d + e - 2 * half[axis]) <= PAIR_TOLERANCE
+            for g, e in zip(along, ahead_of, strict=True)
+        )
+        out.append(short and side_first and not paired)
+    return out

@@ -39,7 +39,7 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-from core.correction import heading_error_from_residuals, position_by_proportion
+from core.correction import heading_error_from_residuals, jamb_echoes, position_by_proportion
 from core.doors import find_openings
 from core.events import Event, EventKind
 from core.floorplan import FloorPlan
@@ -947,13 +947,20 @@ class Explorer:
         """Recompute the position from one ring firing against ``space``.
 
         Readings toward a wall the fit never saw (out of range, an open side) are left out:
-        the rectangle says nothing reliable about where that wall is.
+        the rectangle says nothing reliable about where that wall is. So, while following a
+        wall, are front and rear readings that look like a door jamb in the wall followed
+        (:func:`~core.correction.jamb_echoes`).
         """
         before = self.estimate
+        dirs = self._beam_dirs(self.ring, ranges)
+        jambs = [False] * len(dirs)
+        if reason == "wall following":
+            fov = self.sonar_model.fov or self.ring[FRONT].fov
+            jambs = jamb_echoes(space, before, dirs, fov)
         beams = []
-        for angle, dist in self._beam_dirs(self.ring, ranges):
+        for (angle, dist), jamb in zip(dirs, jambs, strict=True):
             wall = round(wrap_angle(angle - space.theta) / (math.pi / 2)) % 4
-            beams.append((angle, dist if space.supported[wall] else None))
+            beams.append((angle, dist if space.supported[wall] and not jamb else None))
         fix = position_by_proportion(space, before, beams)
         if fix.used_u == 0 and fix.used_v == 0:
             return None

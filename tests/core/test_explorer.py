@@ -562,3 +562,16 @@ def test_the_odometry_scale_is_learned_from_the_position_fixes() -> None:
     )
     blind.run()
     assert blind.map_dict()["stats"]["odometry_gain"] == 1.0
+
+
+def test_a_door_jamb_beside_the_corridor_is_not_taken_for_its_end_wall() -> None:
+    # office_corridor seed 2: following the corridor, the front sonar's beam met a door jamb
+    # in the wall followed 0.37 m before the end wall, and the position fix from that echo
+    # moved the robot by as much; every office placed after it was off, and 6 of its 13
+    # doors were matched. Such an echo is no longer trusted alone.
+    plan = builtin_plan("office_corridor")
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=2))
+    explorer.run()
+    score = score_map(explorer.map_dict(), Truth.from_plan(plan))
+    assert score.room_recall == 1.0 and score.door_recall == 1.0 and score.door_precision == 1.0
+    assert score.mean_centre_error is not None and score.mean_centre_error < 0.3

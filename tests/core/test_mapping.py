@@ -7,7 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from core.correction import heading_error_from_residuals, position_by_proportion
+from core.correction import (
+    JAMB_SHORT,
+    heading_error_from_residuals,
+    jamb_echoes,
+    position_by_proportion,
+)
 from core.doors import find_openings
 from core.explorer import CLEAR_MARGIN, OPEN_MARGIN
 from core.geometry import Pose2
@@ -130,6 +135,34 @@ def test_two_opposite_walls_that_add_up_fix_a_pose_far_off() -> None:
     assert fix.paired == (False, False)
     assert fix.used_v == 0
     assert fix.pose.distance_to(estimate) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_front_echo_short_of_the_end_wall_whose_beam_meets_the_side_wall_is_a_jamb() -> None:
+    # Following the bottom wall of a 20 × 2 m corridor (turned 0.3 rad), 0.5 m from it and
+    # 14 m from the end wall ahead: a 30° beam meets the wall followed 1.9 m ahead.
+    space = Space(0, 3.0, -1.0, 0.3, 20.0, 2.0)
+    fov = math.radians(30)
+
+    def verdicts(u: float, front: float | None, rear: float | None) -> list[bool]:
+        estimate = space.pose @ Pose2(u, -0.5, 0.0)
+        beams = [(space.theta, front), (space.theta + math.pi, rear)]
+        return jamb_echoes(space, estimate, beams, fov)
+
+    assert verdicts(-4.0, 14.0, 6.0) == [False, False]  # both where the rectangle says
+    assert verdicts(-4.0, 14.0 - 0.37, None) == [True, False]  # a jamb 0.37 m short
+    # Short by less than JAMB_SHORT: odometry's drift since the last fix, to be corrected.
+    assert verdicts(-4.0, 14.0 - (JAMB_SHORT - 0.05), None) == [False, False]
+    # Both readings add up to the corridor's length: the estimate is off, not the reading.
+    assert verdicts(-4.0, 14.0 - 0.37, 6.0 + 0.37) == [False, False]
+    # 1.5 m from the end wall the beam meets it before the side wall: what is short is in
+    # front (an obstacle, left to the position fix's own test), not a jamb beside.
+    assert verdicts(8.5, 1.5 - 0.37, None) == [False, False]
+    # Beams off the axes and readings with no echo are never suspect.
+    estimate = space.pose @ Pose2(-4.0, -0.5, 0.0)
+    assert jamb_echoes(space, estimate, [(space.theta + 0.8, 3.0), (space.theta, None)], fov) == [
+        False,
+        False,
+    ]
 
 
 def test_anchoring_puts_the_passage_in_one_place() -> None:
