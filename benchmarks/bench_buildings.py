@@ -63,7 +63,8 @@ def _all_matched(run: RunResult, what: str) -> float:
 
 
 def pooled(runs: Sequence[RunResult]) -> dict[str, float | None]:
-    """Room recall and precision and door recall over several runs: sums over sums."""
+    """Room recall and precision, door recall and precision, the share of true rooms entered
+    and the recall of those, over several runs: sums over sums."""
     ok = [r for r in runs if r.ok]
     return {
         "room_recall": _ratio(_sum(ok, "rooms_matched"), _sum(ok, "truth_rooms")),

@@ -142,9 +142,9 @@ def position_by_proportion(
         near_plus = near_minus = math.inf  # the nearest reading each way, trusted or not
         for angle, dist in beams:
             rel = wrap_angle(angle - space.theta - (math.pi / 2 if axis else 0.0))
-            if abs(rel) < math.radians(20):
+            if abs(rel) < _AXIS_BEAM:
                 sign = 1
-            elif abs(abs(rel) - math.pi) < math.radians(20):
+            elif abs(abs(rel) - math.pi) < _AXIS_BEAM:
                 sign = -1
             else:
                 continue
@@ -195,15 +195,23 @@ def jamb_echoes(
     """Per beam, whether its reading is better taken for a door jamb than for the wall ahead.
 
     A sonar's beam is ``fov`` wide: driving along a wall at the follow distance, the front
-    beam's edge meets that side wall a few metres ahead, and a door in it has a jamb whose
-    edge echoes back (a convex edge echoes weakly, but over the whole beam). The reading is
-    then short of the wall ahead by however far the jamb stands from it, and a position fix
-    from it alone moves the robot by as much. A reading is suspect when it is more than
-    :data:`JAMB_SHORT` short of the wall ahead (at the ``estimate``, map frame), the beam meets
-    a side wall first, and no opposite reading adds up with it to the space's size (a pair
-    is trusted however far the estimate is off; see :func:`position_by_proportion`).
+    beam's edge meets that side wall a few metres ahead, where a door's jamb (its face across
+    the wall's thickness, a rough surface) backscatters an echo. The reading is then short
+    of the wall ahead by however far the jamb stands from it, and a position fix from it
+    alone moves the robot by as much. A reading along one of the space's axes is suspect
+    when it is
 
-    ``beams`` are as for :func:`position_by_proportion`.
+    * more than :data:`JAMB_SHORT` short of the wall ahead (at the ``estimate``, map frame),
+    * no nearer than where the beam's edge meets a side wall, which it does before it meets
+      the wall ahead (nearer, what echoed stands in front of the robot, not beside), and
+    * not paired: the nearest reading the opposite way does not add up with it to the
+      space's size (a pair is trusted however far the estimate is off; see
+      :func:`position_by_proportion`).
+
+    The price: an estimate that drifted more than :data:`JAMB_SHORT` away from the wall ahead
+    takes no fix from that wall alone until the drift is taken out some other way (a pair,
+    the other end's wall, a fix on the way to a door). ``beams`` are as for
+    :func:`position_by_proportion`; give it the readings the fix will use.
     """
     local = estimate.relative_to(space.pose)
     half = (space.width / 2, space.height / 2)
@@ -212,26 +220,24 @@ def jamb_echoes(
         None if f is None or d is None or not math.isfinite(d) else d * math.cos(f[1])
         for f, (_, d) in zip(along, beams, strict=True)
     ]
+    nearest: dict[int, float] = {}  # the nearest reading toward each wall
+    for f, d in zip(along, ahead_of, strict=True):
+        if f is not None and d is not None:
+            nearest[f[0]] = min(d, nearest.get(f[0], math.inf))
+    reach = math.tan(fov / 2)
     out = []
     for f, d in zip(along, ahead_of, strict=True):
         if f is None or d is None:
             out.append(False)
             continue
-        wall, _ = f
+        wall = f[0]
         axis = wall % 2  # WALLS: right, top, left, bottom
         sign = 1.0 if wall < 2 else -1.0
         coord, across = (local.x, local.y) if axis == 0 else (local.y, local.x)
         ahead = half[axis] - sign * coord
         side = half[1 - axis] - abs(across)
-        short = d < ahead - JAMB_SHORT
-        side_first = side < ahead * math.tan(fov / 2)
-        opposite = (wall + 2) % 4
-        paired = any(
-            g is not None
-            and e is not None
-            and g[0] == opposite
-            and abs(d + e - 2 * half[axis]) <= PAIR_TOLERANCE
-            for g, e in zip(along, ahead_of, strict=True)
-        )
-        out.append(short and side_first and not paired)
+        beside = side < ahead * reach and d >= side / reach
+        opposite = nearest.get((wall + 2) % 4)
+        paired = opposite is not None and abs(d + opposite - 2 * half[axis]) <= PAIR_TOLERANCE
+        out.append(d < ahead - JAMB_SHORT and beside and not paired)
     return out

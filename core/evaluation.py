@@ -290,6 +290,7 @@ def run_one(
         out["row"] = _error_row(world, seed, reason)
         return out
     has_truth = loaded.truth is not None
+    known_track = has_truth and scored.coverage is not None  # the true track says where it went
     row: dict[str, Any] = {
         "world": world,
         "name": loaded.name,
@@ -307,9 +308,9 @@ def run_one(
         "truth_rooms": scored.n_truth_rooms if has_truth else None,
         "truth_doors": scored.n_truth_doors if has_truth else None,
         "rooms_matched": len(scored.matched) if has_truth else None,
-        "rooms_entered": len(scored.entered) if has_truth else None,
+        "rooms_entered": len(scored.entered) if known_track else None,
         "entered_matched": len(set(scored.entered) & {m.truth_id for m in scored.matched})
-        if has_truth
+        if known_track
         else None,
         "map_rooms_scored": scored.n_map_rooms - len(scored.ignored_map_rooms)
         if has_truth

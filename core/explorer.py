@@ -135,6 +135,8 @@ MAX_PAIRED_FIX = 1.0
 #: and the most the learned scale may differ from 1 (a Pioneer's wheels are a few % off).
 SCALE_PRIOR = 20.0
 MAX_SCALE_ERROR = 0.05
+#: The reason of the position fixes made while following a wall.
+WALL_FOLLOWING = "wall following"
 
 
 class SideOpening(NamedTuple):
@@ -948,19 +950,20 @@ class Explorer:
 
         Readings toward a wall the fit never saw (out of range, an open side) are left out:
         the rectangle says nothing reliable about where that wall is. So, while following a
-        wall, are front and rear readings that look like a door jamb in the wall followed
+        wall, are readings that look like a door jamb in the wall followed
         (:func:`~core.correction.jamb_echoes`).
         """
         before = self.estimate
-        dirs = self._beam_dirs(self.ring, ranges)
-        jambs = [False] * len(dirs)
-        if reason == "wall following":
-            fov = self.sonar_model.fov or self.ring[FRONT].fov
-            jambs = jamb_echoes(space, before, dirs, fov)
-        beams = []
-        for (angle, dist), jamb in zip(dirs, jambs, strict=True):
+        beams: list[tuple[float, float | None]] = []
+        for angle, dist in self._beam_dirs(self.ring, ranges):
             wall = round(wrap_angle(angle - space.theta) / (math.pi / 2)) % 4
-            beams.append((angle, dist if space.supported[wall] and not jamb else None))
+            beams.append((angle, dist if space.supported[wall] else None))
+        if reason == WALL_FOLLOWING:
+            fov = self.sonar_model.fov or self.ring[FRONT].fov
+            jambs = jamb_echoes(space, before, beams, fov)
+            beams = [
+                (angle, None if jamb else d) for (angle, d), jamb in zip(beams, jambs, strict=True)
+            ]
         fix = position_by_proportion(space, before, beams)
         if fix.used_u == 0 and fix.used_v == 0:
             return None
@@ -1586,7 +1589,7 @@ class Explorer:
                     before = self.estimate
                     self.estimate = Pose2(before.x, before.y, before.theta + delta)
                     yield self._correction_event(before, "heading from wall")
-                fix = self._correct_position(space, r, "wall following")
+                fix = self._correct_position(space, r, WALL_FOLLOWING)
                 if fix is not None:
                     yield fix
                 resid_s.clear()

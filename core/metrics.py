@@ -32,8 +32,8 @@ error as the simulator knows it, over every room mapped.
 
 The trajectory's true poses also tell which true rooms the robot **entered** (a sample lies
 in the room). ``coverage`` is entered / true rooms and ``entered_recall`` the share of the
-entered rooms a map room matched. Recall is their product (less any room matched without
-being entered, which an explorer that maps spaces from inside rarely makes), so the two say
+entered rooms a map room matched. Their product is the recall less any room matched without
+being entered (which an explorer that maps spaces from inside rarely makes), so the two say
 whether a poor recall comes from where the robot went or from what it made of the rooms it
 went through.
 
@@ -65,8 +65,10 @@ A ratio whose denominator is zero is ``None``, never NaN: no map rooms → ``roo
 ``None`` and ``room_recall`` 0 (when the truth has rooms); no true doors → ``door_recall`` and
 ``edge_recall`` are ``None``; no passages → ``door_precision`` ``None``; no edges →
 ``edge_precision`` ``None``; no matches → the mean and median errors are ``None``. A map without
-``trajectory`` (or with an empty one) has ``pose`` ``None`` and every pose metric ``None``.
-:meth:`MapScore.to_dict` is plain JSON with no NaN or Infinity.
+``trajectory`` (or with an empty one) has ``pose`` ``None`` and every pose metric ``None``,
+no ``entered`` rooms and ``coverage`` and ``entered_recall`` ``None``; a track that enters no
+true room has ``coverage`` 0 and ``entered_recall`` ``None``. :meth:`MapScore.to_dict` is
+plain JSON with no NaN or Infinity.
 
 Pose
 ----

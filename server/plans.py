@@ -8,10 +8,11 @@ plans get ids ``plan-<12 hex digits>``, so the two never collide.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
+from core.explorer import ExploreOptions
 from core.floorplan import FloorPlan, builtin_plans
-from core.robot import ROBOT_RADIUS
 from core.world import World
 from server.convert import plan_from_schema, plan_from_stored, plan_to_schema
 from server.errors import Conflict, NotFound, problems_error, quoted_id
@@ -55,7 +56,7 @@ class PlanService:
 
         Plans over ``max_plan_rooms`` rooms are refused too (this service's limit, below
         core's), and so is a start where the robot does not fit: every session explores with
-        a robot of radius :data:`~core.robot.ROBOT_RADIUS`, so no session could start there.
+        the explorer's default robot radius, so no session could start there.
         """
         where = list(where or ["body"])
         if len(body.rooms) > self.max_rooms:
@@ -109,13 +110,21 @@ class PlanService:
             )
 
 
+#: The radius of every session's robot [m].
+ROBOT_RADIUS = ExploreOptions().robot_radius
+
+
 def start_problem(plan: FloorPlan, radius: float = ROBOT_RADIUS) -> str | None:
-    """Why a robot of ``radius`` [m] cannot stand at ``plan``'s start, or None if it can."""
+    """Why a robot of ``radius`` [m] cannot stand at ``plan``'s start, or None if it can.
+
+    A valid plan's start lies inside a room and off the obstacles (SPEC §2), so what stops the
+    robot is a wall or an obstacle's edge nearer than its radius.
+    """
     start = plan.start
     world = World.from_plan(plan)
     if not world.collides(start, radius):
         return None
-    gap = world.clearance(start.x, start.y)
+    gap = math.floor(world.clearance(start.x, start.y) * 1000) / 1000  # never rounded up
     return (
         f"start: a robot of radius {radius} m does not fit at ({start.x:g}, {start.y:g}): "
         f"the nearest wall or obstacle edge is {gap:.3f} m from it; move the start at least "

@@ -154,10 +154,28 @@ def test_a_front_echo_short_of_the_end_wall_whose_beam_meets_the_side_wall_is_a_
     assert verdicts(-4.0, 14.0 - (JAMB_SHORT - 0.05), None) == [False, False]
     # Both readings add up to the corridor's length: the estimate is off, not the reading.
     assert verdicts(-4.0, 14.0 - 0.37, 6.0 + 0.37) == [False, False]
+    # A rear reading that does not add up (through a door behind) pairs with nothing.
+    assert verdicts(-4.0, 14.0 - 0.37, 6.0 + 1.5) == [True, False]
     # 1.5 m from the end wall the beam meets it before the side wall: what is short is in
     # front (an obstacle, left to the position fix's own test), not a jamb beside.
     assert verdicts(8.5, 1.5 - 0.37, None) == [False, False]
-    # Beams off the axes and readings with no echo are never suspect.
+    # Nearer than where the beam's edge first meets the side wall (0.5 / tan 15° = 1.87 m),
+    # the echo cannot come from beside either.
+    assert verdicts(-4.0, 1.5, None) == [False, False]
+    # Readings with no echo, however written, are never suspect.
+    for silent in (None, math.inf, math.nan):
+        assert verdicts(-4.0, silent, 6.0) == [False, False]
+    # Along the other axis, the coordinates swapped. Driving up the corridor's end wall,
+    # 0.4 m from it and 1.6 m below the top wall, the beam meets the end wall 1.49 m ahead:
+    # an echo at 1.3 m is nearer, so it is not a jamb's.
+    estimate = space.pose @ Pose2(9.6, -0.6, 0.0)
+    up, down = space.theta + math.pi / 2, space.theta - math.pi / 2
+    assert jamb_echoes(space, estimate, [(up, 1.6 - 0.3), (down, None)], fov) == [False, False]
+    wide = Space(1, 0.0, 0.0, 0.0, 2.0, 20.0)  # the corridor stood on end: a jamb again
+    estimate = wide.pose @ Pose2(0.5, -4.0, 0.0)
+    beams = [(math.pi / 2, 14.0 - 0.37), (-math.pi / 2, 6.0)]
+    assert jamb_echoes(wide, estimate, beams, fov) == [True, False]
+    # Beams off the axes are never suspect.
     estimate = space.pose @ Pose2(-4.0, -0.5, 0.0)
     assert jamb_echoes(space, estimate, [(space.theta + 0.8, 3.0), (space.theta, None)], fov) == [
         False,
