@@ -153,7 +153,8 @@ def _explore(args: argparse.Namespace) -> int:
         centre, traced = score.mean_centre_error, score.mean_traced_centre_error
         found = (
             f"{_count(len(result['rooms']), 'room')} mapped, {len(score.matched)} of "
-            f"{_count(loaded.truth.n_rooms, 'true room')} matched; "
+            f"{_count(loaded.truth.n_rooms, 'true room')} matched ({len(score.entered)} "
+            "entered); "
             f"{_count(len(result['passages']), 'passage')}, {len(score.door_matches)} of "
             f"{_count(loaded.truth.n_doors, 'true door')} matched; mean "
             f"centre error {'n/a' if centre is None else f'{centre:.2f} m'} (every room against "

@@ -25,7 +25,7 @@ def test_explore_writes_the_map_and_a_summary(
     assert "final pose error" in err and "\n" not in err
     rooms = len(data["rooms"])
     assert f"{rooms} room{'' if rooms == 1 else 's'} mapped" in err
-    assert "of 1 true room matched" in err and "of 0 true doors matched" in err
+    assert "of 1 true room matched (1 entered)" in err and "of 0 true doors matched" in err
     # The one room, matched, is also the room it was mapped in: both errors are the same.
     matched = err.split("mean centre error ")[1].split(" m")[0]
     assert f"the one it was mapped in: {matched} m" in err
