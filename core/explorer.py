@@ -15,6 +15,9 @@ off), a space's final rectangle is turned onto those axes, and the robot's pose 
 a degree or two off, the doors placed along a long wall were off by tenths of a metre, and so
 was every room behind them. With pose correction, the odometry's distance scale is learned
 from the position fixes (:meth:`Explorer._learn_scale`) and every later distance scaled by it.
+With anchors, once nothing is left to explore, the map is relaxed (:func:`core.mapper.relax`:
+rooms side by side share a wall, whatever chains of doors placed them) and the robot moved
+with the space it is in.
 
 What the robot knows and what the simulator knows are kept apart: the mapper sees only
 odometry and sonar ranges; the true pose (``world``) is used to simulate them, to keep the
@@ -53,6 +56,7 @@ from core.mapper import (
     anchor_delta,
     map_number,
     place_passage,
+    relax,
 )
 from core.robot import OdometryModel, Robot, RobotState
 from core.sonar import SonarModel, SonarSpec, rotating_sonar, simulate_scan, six_sonar_ring
@@ -1936,6 +1940,29 @@ class Explorer:
             yield self._correction_event(before, "door")
         return np.asarray(shift, dtype=np.float64)
 
+    def _relax(self) -> Iterator[Event]:
+        """Make the anchored map agree with itself (:func:`~core.mapper.relax`): move every
+        space, its passages with it, and the robot with the space it is in."""
+        shifts = relax(self.map, self.options.wall_gap)
+        moved = {k: d for k, d in shifts.items() if float(np.hypot(*d)) > 1e-6}
+        if not moved:
+            return
+        yield self._phase("relax")
+        for space_id, delta in moved.items():
+            space = self.map.space(space_id).moved(delta)
+            self.map = self.map.with_space(space)
+            yield self._room_event(space, final=True)
+        for p in self.map.passages:
+            if p.origin in moved:
+                dx, dy = (float(c) for c in moved[p.origin])
+                self.map = self.map.with_passage(replace(p, x=p.x + dx, y=p.y + dy))
+                yield self._event("passage_found", {"passage": self._passage_dict(p.id)})
+        if self.current in moved:
+            before = self.estimate
+            dx, dy = (float(c) for c in moved[self.current])
+            self.estimate = Pose2(before.x + dx, before.y + dy, before.theta)
+            yield self._correction_event(before, "map relaxed")
+
     def _navigate(self, goal: int) -> Generator[Event, None, bool]:
         """Go from the current space to space ``goal`` through explored passages."""
         if self.current is None or self.current == goal:
@@ -1979,6 +2006,8 @@ class Explorer:
                 yield self._event("passage_found", {"passage": self._passage_dict(passage.id)})
                 continue
             yield from self._explore_space(entry=passage)
+        if self.options.anchors:
+            yield from self._relax()
         self.phase = "done"
         yield self._event(
             "done",

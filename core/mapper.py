@@ -375,3 +375,110 @@ class HybridMap:
             "rooms": [s.to_dict() for s in self.spaces],
             "passages": [p.to_dict() for p in self.passages],
         }
+
+
+#: Standard deviations of what :func:`relax` holds the spaces to [m]: a wall's place across
+#: it (an anchor's gap, two rooms' shared wall), a door's place along its wall, and how far
+#: the relaxation may move a space from where the anchors put it.
+RELAX_WALL_SIGMA = 0.05
+RELAX_ALONG_SIGMA = 0.1
+RELAX_PRIOR_SIGMA = 2.0
+#: Two parallel walls of two spaces facing each other are one wall between them when the
+#: gap between them is within this of the wall's thickness [m] …
+RELAX_GAP_WINDOW = (-0.4, 0.5)
+#: … and they face each other over at least this length [m].
+RELAX_MIN_OVERLAP = 1.0
+
+
+def _extents(
+    space: Space, u: npt.NDArray[np.float64], v: npt.NDArray[np.float64]
+) -> tuple[float, ...]:
+    """``space``'s bounds (u_min, u_max, v_min, v_max) along the map's axes ``u`` and ``v``
+    (every anchored space is parallel to them, a quarter turn apart at most)."""
+    centre = np.array([space.x, space.y])
+    cu, cv = float(centre @ u), float(centre @ v)
+    along_u = abs(math.cos(space.theta - math.atan2(u[1], u[0]))) > 0.5
+    hu, hv = (space.width / 2, space.height / 2) if along_u else (space.height / 2, space.width / 2)
+    return cu - hu, cu + hu, cv - hv, cv + hv
+
+
+def relax(hybrid: HybridMap, wall_gap: float) -> dict[int, npt.NDArray[np.float64]]:
+    """Translations that make an anchored map agree with itself, by weighted least squares.
+
+    Anchoring places each space through the passage it was entered by, so each space
+    carries every error of the chain of passages back to the first space: a door's place
+    along a long corridor wall, read off odometry a percent or two long, moves every room
+    behind it. But spaces side by side share walls: two offices along a corridor face each
+    other across one wall, ``wall_gap`` thick, whatever the chains that placed them. The
+    relaxation holds every explored passage where its anchor put it (across its wall to
+    :data:`RELAX_WALL_SIGMA`, along it to :data:`RELAX_ALONG_SIGMA`) and every pair of
+    parallel walls of two spaces that face each other over :data:`RELAX_MIN_OVERLAP` or more
+    with a gap within :data:`RELAX_GAP_WINDOW` of ``wall_gap`` to that gap (to
+    :data:`RELAX_WALL_SIGMA`); the first space stays where it is (the map's origin), the
+    others within :data:`RELAX_PRIOR_SIGMA` of where they are.
+
+    Returns
+    -------
+    dict
+        Space id → (2,) translation [m], for every space but the first (which does not move).
+    """
+    spaces = list(hybrid.spaces)
+    if len(spaces) < 2:
+        return {}
+    index = {s.id: k for k, s in enumerate(spaces)}
+    root = spaces[0]
+    u = np.array([math.cos(root.theta), math.sin(root.theta)])
+    v = np.array([-u[1], u[0]])
+    n = len(spaces) - 1  # unknowns: a translation for every space but the root
+    rows: list[npt.NDArray[np.float64]] = []
+    rhs: list[float] = []
+    weights: list[float] = []
+
+    def constrain(
+        a: int, b: int, direction: npt.NDArray[np.float64], value: float, sigma: float
+    ) -> None:
+        """(t_b − t_a) · direction = value."""
+        row = np.zeros(2 * n)
+        if a > 0:
+            row[2 * (a - 1) : 2 * a] -= direction
+        if b > 0:
+            row[2 * (b - 1) : 2 * b] += direction
+        rows.append(row)
+        rhs.append(value)
+        weights.append(1.0 / sigma**2)
+
+    for p in hybrid.passages:
+        if p.dest is None or p.dest == p.origin:
+            continue
+        origin = hybrid.space(p.origin)
+        a, b = index[p.origin], index[p.dest]
+        constrain(a, b, origin.normal(p.wall), 0.0, RELAX_WALL_SIGMA)
+        constrain(a, b, origin.tangent(p.wall), 0.0, RELAX_ALONG_SIGMA)
+    bounds = [_extents(s, u, v) for s in spaces]
+    lo_gap, hi_gap = wall_gap + RELAX_GAP_WINDOW[0], wall_gap + RELAX_GAP_WINDOW[1]
+    for a in range(len(spaces)):
+        for b in range(a + 1, len(spaces)):
+            for axis, direction in ((0, u), (1, v)):
+                lo, hi = 2 * axis, 2 * axis + 1
+                across = 2 - 2 * axis  # the other axis' bounds
+                overlap = min(bounds[a][across + 1], bounds[b][across + 1]) - max(
+                    bounds[a][across], bounds[b][across]
+                )
+                if overlap < RELAX_MIN_OVERLAP:
+                    continue
+                beyond = bounds[b][lo] - bounds[a][hi]  # b past a along +direction
+                before = bounds[a][lo] - bounds[b][hi]  # a past b
+                if lo_gap < beyond < hi_gap:
+                    constrain(a, b, direction, wall_gap - beyond, RELAX_WALL_SIGMA)
+                elif lo_gap < before < hi_gap:
+                    constrain(a, b, -direction, wall_gap - before, RELAX_WALL_SIGMA)
+    for k in range(2 * n):
+        row = np.zeros(2 * n)
+        row[k] = 1.0
+        rows.append(row)
+        rhs.append(0.0)
+        weights.append(1.0 / RELAX_PRIOR_SIGMA**2)
+    a_mat = np.array(rows)
+    w = np.array(weights)
+    t = np.linalg.solve(a_mat.T @ (a_mat * w[:, None]), a_mat.T @ (w * np.array(rhs)))
+    return {s.id: t[2 * (k - 1) : 2 * k].copy() for k, s in enumerate(spaces) if k > 0}

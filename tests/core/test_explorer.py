@@ -575,3 +575,33 @@ def test_a_door_jamb_beside_the_corridor_is_not_taken_for_its_end_wall() -> None
     score = score_map(explorer.map_dict(), Truth.from_plan(plan))
     assert score.room_recall == 1.0 and score.door_recall == 1.0 and score.door_precision == 1.0
     assert score.mean_centre_error is not None and score.mean_centre_error < 0.3
+
+
+def test_the_relaxed_map_is_what_the_event_stream_ends_with() -> None:
+    # With anchors, the map is relaxed once nothing is left to explore (core.mapper.relax):
+    # every space it moves is announced again, so a viewer folding the stream draws the map
+    # that is written.
+    plan = builtin_plan("office_corridor")
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=0))
+    last_room: dict[int, dict[str, Any]] = {}
+    phases = []
+    while (event := explorer.step()) is not None:
+        if event.kind == "room_fitted":
+            last_room[event.data["space"]] = event.data["room"]
+        elif event.kind == "phase":
+            phases.append(event.data["phase"])
+    assert phases[-1] == "relax"
+    m = explorer.map_dict()
+    assert sorted(last_room) == [r["id"] for r in m["rooms"]]
+    for room in m["rooms"]:
+        streamed = last_room[room["id"]]
+        for key in ("x", "y", "width", "height"):
+            assert streamed[key] == pytest.approx(room[key], abs=2e-6)
+    score = score_map(m, Truth.from_plan(plan))
+    assert score.room_recall == 1.0 and score.mean_centre_error is not None
+    assert score.mean_centre_error < 0.15  # 0.11 m before the relaxation, 0.10 m after
+    # Without anchors there is no anchored map to relax.
+    paper = builtin_plan("paper_floor")
+    plain = Explorer.from_plan(paper, ExploreOptions(seed=0, anchors=False))
+    kinds = [e.data.get("phase") for e in iter(plain.step, None) if e.kind == "phase"]
+    assert plain.reason == "explored" and "relax" not in kinds

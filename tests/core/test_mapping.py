@@ -16,7 +16,7 @@ from core.correction import (
 from core.doors import find_openings
 from core.explorer import CLEAR_MARGIN, OPEN_MARGIN
 from core.geometry import Pose2
-from core.mapper import HybridMap, Passage, Space, anchor_delta, place_passage
+from core.mapper import HybridMap, Passage, Space, anchor_delta, place_passage, relax
 
 
 def test_an_opening_is_found_where_the_wall_reads_long() -> None:
@@ -195,6 +195,62 @@ def test_anchoring_puts_the_passage_in_one_place() -> None:
     fixed = child.moved(delta)
     assert fixed.wall_point("bottom", 0.0) == pytest.approx([1.5, 1.1])
     assert (fixed.x, fixed.y) == pytest.approx((1.5, 3.6))
+
+
+def _three_offices(turn: float, drift: float) -> tuple[HybridMap, dict[int, float]]:
+    """A 12 × 2 m corridor and three 3.9 m offices above it, 0.1 m apart, each entered by a
+    door in the corridor's top wall; the middle office anchored ``drift`` m to the right.
+    Everything turned by ``turn`` about the corridor's centre. Returns the map and each
+    office's true u coordinate."""
+    frame = Pose2(0.0, 0.0, turn)
+    corridor = Space(0, 0.0, 0.0, turn, 12.0, 2.0)
+    spaces, passages, truth = [corridor], [], {}
+    for k, u in enumerate((-4.0, 0.0, 4.0), start=1):
+        placed = u + (drift if k == 2 else 0.0)
+        centre = frame.apply(np.array([placed, 1.0 + 0.1 + 2.0]))
+        spaces.append(Space(k, float(centre[0]), float(centre[1]), turn, 3.9, 4.0))
+        door = place_passage(corridor, k - 1, "top", placed, 0.9, True)
+        passages.append(Passage(k - 1, 0, k, "top", placed, 0.9, door.x, door.y))
+        truth[k] = u
+    return HybridMap(tuple(spaces), tuple(passages)), truth
+
+
+@pytest.mark.parametrize("turn", [0.0, 0.4, math.pi / 2 + 0.1])
+def test_relaxing_the_map_pulls_a_room_anchored_off_back_between_its_neighbours(
+    turn: float,
+) -> None:
+    hybrid, truth = _three_offices(turn, drift=0.3)
+    shifts = relax(hybrid, wall_gap=0.1)
+    assert set(shifts) == {1, 2, 3}  # the corridor, the map's origin, stays
+    u = np.array([math.cos(turn), math.sin(turn)])
+    v = np.array([-u[1], u[0]])
+    # Its two neighbours say the middle office is 0.3 m too far right; every door says its
+    # office is where it is, to 0.1 m along the wall. The middle office moves most of the
+    # way, its neighbours a little toward it: the shared walls come out 0.1 m thick again.
+    middle = float(shifts[2] @ u)
+    assert -0.25 < middle < -0.15
+    for k in (1, 3):
+        assert 0.0 < float(shifts[k] @ u) < 0.1
+    moved = {k: hybrid.space(k).moved(shifts[k]) for k in (1, 2, 3)}
+    along = {k: float(np.array([s.x, s.y]) @ u) for k, s in moved.items()}
+    for a, b in ((1, 2), (2, 3)):
+        assert along[b] - along[a] - 3.9 == pytest.approx(0.1, abs=0.03)  # 0.4 and -0.2 before
+    # The worst office goes from 0.3 m off to under half of it, and the spread over the
+    # three from 0.17 m RMS to 0.10.
+    errors = np.array([along[k] - truth[k] for k in (1, 2, 3)])
+    assert float(np.abs(errors).max()) < 0.15
+    assert float(np.sqrt(np.mean(errors**2))) < 0.11
+    # Across the corridor's wall nothing moves: the anchors put every office there.
+    for delta in shifts.values():
+        assert abs(float(delta @ v)) < 1e-9
+
+
+def test_a_map_that_agrees_with_itself_does_not_move() -> None:
+    hybrid, _ = _three_offices(0.3, drift=0.0)
+    assert all(float(np.hypot(*d)) < 1e-9 for d in relax(hybrid, wall_gap=0.1).values())
+    # Walls farther apart than a wall's thickness (0.1 m, +0.5 m at most) are not shared.
+    assert all(float(np.hypot(*d)) < 1e-9 for d in relax(hybrid, wall_gap=-0.6).values())
+    assert relax(HybridMap((hybrid.space(0),), ()), wall_gap=0.1) == {}
 
 
 def test_the_wall_facing_a_door_is_the_one_turned_toward_it() -> None:
