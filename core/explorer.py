@@ -58,7 +58,7 @@ from core.mapper import (
     place_passage,
     relax,
 )
-from core.robot import OdometryModel, Robot, RobotState
+from core.robot import ROBOT_RADIUS, OdometryModel, Robot, RobotState
 from core.sonar import SonarModel, SonarSpec, rotating_sonar, simulate_scan, six_sonar_ring
 from core.sweeps import square_on_walls, sweep_axes
 from core.world import World
@@ -202,7 +202,7 @@ class ExploreOptions:
     band: int = 1
     follow_distance: float = 0.6
     wall_gap: float = 0.1
-    robot_radius: float = 0.25
+    robot_radius: float = ROBOT_RADIUS
     max_range: float = 5.0
 
     def __post_init__(self) -> None:

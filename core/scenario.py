@@ -31,10 +31,8 @@ from core.occupancy import (
     truth_from_segmentation,
     world_from_occupancy,
 )
+from core.robot import ROBOT_RADIUS
 from core.world import World
-
-#: The robot radius [m] a start pose keeps clear, unless asked otherwise.
-ROBOT_RADIUS = 0.25
 
 TruthKind = Literal["plan", "benchmark", "none"]
 

@@ -26,7 +26,8 @@ from core.explorer import ExploreOptions, Explorer
 from core.exports import write_atomic
 from core.hough import fit_rectangle, grid_for
 from core.metrics import score_map
-from core.scenario import ROBOT_RADIUS, Scenario, load_scenario
+from core.robot import ROBOT_RADIUS
+from core.scenario import Scenario, load_scenario
 from server.eval_cli import add_eval_parser
 
 EXIT_BAD_INPUT = 2

@@ -11,8 +11,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from core.explorer import ExploreOptions
 from core.floorplan import FloorPlan, builtin_plans
+from core.robot import ROBOT_RADIUS
 from core.world import World
 from server.convert import plan_from_schema, plan_from_stored, plan_to_schema
 from server.errors import Conflict, NotFound, problems_error, quoted_id
@@ -56,7 +56,7 @@ class PlanService:
 
         Plans over ``max_plan_rooms`` rooms are refused too (this service's limit, below
         core's), and so is a start where the robot does not fit: every session explores with
-        the explorer's default robot radius, so no session could start there.
+        a robot of radius :data:`~core.robot.ROBOT_RADIUS`, so no session could start there.
         """
         where = list(where or ["body"])
         if len(body.rooms) > self.max_rooms:
@@ -108,10 +108,6 @@ class PlanService:
             raise Conflict(
                 f"plan {plan_id!r} is built in and read-only; POST /plans a copy to change it"
             )
-
-
-#: The radius of every session's robot [m].
-ROBOT_RADIUS = ExploreOptions().robot_radius
 
 
 def start_problem(plan: FloorPlan, radius: float = ROBOT_RADIUS) -> str | None:

@@ -36,6 +36,7 @@ import numpy.typing as npt
 import viser
 
 from core.geometry import Pose2
+from core.robot import ROBOT_RADIUS
 from core.scenario import Scenario
 from web.state import Chunked, ViewState
 
@@ -81,7 +82,6 @@ ROOM_Z = 0.03
 PASSAGE_Z = 0.06
 GRAPH_Z = 0.8
 TRAIL_Z = {"true": 0.015, "odom": 0.02, "corrected": 0.025}
-ROBOT_RADIUS = 0.25
 
 LAYERS: dict[str, tuple[str, str]] = {
     # layer: (root node, label in the GUI)
