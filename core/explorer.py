@@ -131,6 +131,11 @@ OTHER_SPACE_DEPTH = 0.3
 OPEN_SIDE_RANGE = 1.5
 #: Most sides of a final fit set aside as seen through (furniture taken for a wall).
 MAX_SEE_THROUGH = 3
+#: How far behind a fitted side a line of echoes shows the wall that furniture standing in
+#: front of it hides [m]: farther than the wall's echoes stray, nearer than a room's depth.
+BEHIND_RANGE = (0.5, 1.0)
+#: … and the least share of the side's own votes that line must hold.
+BEHIND_SHARE = 0.15
 #: Largest position correction taken from one ring firing against a rectangle [m].
 MAX_POSITION_FIX = 0.4
 #: … and along an axis where two opposite walls confirm it [m]
@@ -273,6 +278,56 @@ def _off_axes(theta: float, axes: float) -> float:
     turn, in (−π/4, π/4] [rad]."""
     rel = wrap_angle(theta - axes)
     return rel - round(rel / (math.pi / 2)) * (math.pi / 2)
+
+
+def _line_behind(out: FloatArray, along: FloatArray, length: float, votes: int) -> float | None:
+    """How far behind a fitted side a wall stands that furniture in front of it hides [m].
+
+    ``out`` holds the echoes' distances beyond the side (outward), ``along`` their coordinates
+    along it (both for echoes within its length), ``votes`` the side's own. The wall is a line
+    of echoes parallel to the side, :data:`BEHIND_RANGE` behind it (too near for a room past a
+    door), in a 0.2 m band holding at least :data:`BEHIND_SHARE` of the side's votes and seen
+    along at least two of the side's quarter metres (five echoes each, counted from its end):
+    a wall's stretches at the furniture's ends, not the blob a concave corner's echo leaves
+    where the beam axes near it cross.
+    ``None`` when there is no such line.
+    """
+    near, far = BEHIND_RANGE
+    keep = (out > near) & (out < far)
+    order = np.argsort(out[keep])
+    close, where = out[keep][order], along[keep][order]
+    if len(close) < 20:
+        return None
+    count = np.searchsorted(close, close + 0.2, side="right") - np.arange(len(close))
+    best = int(np.argmax(count))
+    if count[best] < max(20, BEHIND_SHARE * votes):
+        return None
+    band = slice(best, best + int(count[best]))
+    bins = max(1, round(length / 0.25))
+    seen = np.histogram(where[band], bins=bins, range=(-length / 2, length / 2))[0]
+    if int(np.sum(seen >= 5)) < 2:
+        return None
+    return float(np.median(close[band]))
+
+
+def _pushed(space: Space, wall: str, by: float, votes: int) -> Space:
+    """``space`` with ``wall`` moved ``by`` [m] outward, seen with ``votes`` echoes."""
+    k = WALLS.index(wall)
+    across = wall in ("left", "right")
+    centre = np.array([space.x, space.y]) + space.normal(wall) * by / 2
+    wall_votes = list(space.wall_votes)
+    wall_votes[k] = votes
+    supported = list(space.supported)
+    supported[k] = True
+    return replace(
+        space,
+        x=float(centre[0]),
+        y=float(centre[1]),
+        width=space.width + by if across else space.width,
+        height=space.height if across else space.height + by,
+        wall_votes=(wall_votes[0], wall_votes[1], wall_votes[2], wall_votes[3]),
+        supported=(supported[0], supported[1], supported[2], supported[3]),
+    )
 
 
 @njit(cache=True, nogil=True)
@@ -888,7 +943,12 @@ class Explorer:
         return Space.from_fit(space_id, fit)
 
     def _fit_enclosing(
-        self, points: list[FloatArray], space_id: int, near: float, span_deg: float
+        self,
+        points: list[FloatArray],
+        space_id: int,
+        near: float,
+        span_deg: float,
+        doors_on: frozenset[str] = frozenset(),
     ) -> Space | None:
         """The space's rectangle, with no side the sonar saw through.
 
@@ -900,6 +960,14 @@ class Explorer:
         between doors, and behind it only what its doors let through. The points of a side
         seen through are set aside and the rectangle fitted again, at most
         :data:`MAX_SEE_THROUGH` times; a refit that does not grow is not taken.
+
+        Furniture standing alone before a wall (a cupboard with a metre free at each end)
+        leaves no such gap, and the stretches of wall seen past its ends hold fewer echoes
+        than its face. A side with a wall close behind it (:func:`_line_behind`) is set
+        aside too; when the refit does not grow, the side is moved out onto that wall. Not
+        on a wall ``doors_on`` names (one the wall following saw openings in): those
+        openings were seen from beside the side as fitted, and a wall's echoes strayed by the
+        pose error behind it are no wall hidden.
         """
         pts = np.concatenate(points) if points else np.zeros((0, 2))
         space = self._fit([pts], space_id, near=near, span_deg=span_deg)
@@ -908,6 +976,7 @@ class Explorer:
                 return None
             local = space.local(pts)
             drop = None
+            behind = None
             for k, wall in enumerate(WALLS):
                 axis = 0 if wall in ("left", "right") else 1
                 sign = 1.0 if wall in ("right", "top") else -1.0
@@ -916,6 +985,12 @@ class Explorer:
                 out = sign * local[:, axis] - space.half(wall)
                 beyond = out[along & (out > 0.3) & (out < 3.0)]
                 votes = space.wall_votes[k]
+                if wall not in doors_on:
+                    line = _line_behind(out[along], local[along, 1 - axis], length, votes)
+                    if line is not None:
+                        drop = along & (np.abs(out) <= 0.25)
+                        behind = (wall, line, int(np.sum(along & (np.abs(out - line) <= 0.1))))
+                        break
                 if len(beyond) < max(votes, 20):
                     continue
                 peak = np.histogram(beyond, bins=np.arange(0.3, 3.05, 0.1))[0].max()
@@ -933,7 +1008,10 @@ class Explorer:
             pts = pts[~drop]
             wider = self._fit([pts], space_id, near=near, span_deg=span_deg)
             if wider is None or wider.width * wider.height < space.width * space.height + 0.3:
-                return space
+                if behind is None:
+                    return space
+                space = _pushed(space, *behind)
+                continue
             space = wider
         return space
 
@@ -1143,7 +1221,8 @@ class Explorer:
         # loop's dense readings, which may turn it further than the sweeps' rectangle allowed.
         span = 3.0 if parallel is not None else 8.0
         openings = yield from self._follow_walls(space, points, space_id, reference, span)
-        space = self._fit_enclosing(points, space_id, reference, span) or space
+        doors_on = frozenset(o.wall for o in openings if not o.corner)
+        space = self._fit_enclosing(points, space_id, reference, span, doors_on) or space
         if parallel is not None:
             # Fitted off the shared axes, the whole space is turned by the robot's heading
             # error, which the wall following kept (it corrects against this rectangle).

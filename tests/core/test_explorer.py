@@ -150,8 +150,14 @@ def test_furniture_in_a_row_is_not_taken_for_a_wall() -> None:
     # height within 0.15 m on nine; on seed 2 the first space's rectangle turned 3° off
     # during the scans, the table's edge then lined up with no wall, and the lab came out
     # 1.65 m short.
+    #
+    # In the store (5 × 6 m) a 3 m cupboard stands 0.25 m before the top wall, a metre free
+    # at each end: its face out-votes the stretches of wall seen past its ends, and the
+    # store came out 0.75-0.8 m short on every seed. A wall close behind a side now moves
+    # the side out onto it. Measured, seeds 0-5: the store's height within 0.05 m on each.
     plan = builtin_plan("cluttered")
     errors = []
+    store = []
     for seed in range(6):
         explorer = Explorer.from_plan(plan, ExploreOptions(seed=seed))
         explorer.run()
@@ -159,8 +165,10 @@ def test_furniture_in_a_row_is_not_taken_for_a_wall() -> None:
         assert score.room_recall == 1.0 and score.room_precision == 1.0, seed
         lab = next(m for m in score.matched if m.truth_id == "lab")
         errors.append(lab.height_error)
+        store.append(next(m for m in score.matched if m.truth_id == "store").height_error)
     assert sum(e < 0.4 for e in errors) >= 5, errors
     assert statistics.median(errors) < 0.1, errors
+    assert max(store) < 0.15, store
 
 
 def test_a_scan_target_never_lies_back_through_the_entry_wall() -> None:

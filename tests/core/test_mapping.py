@@ -14,7 +14,7 @@ from core.correction import (
     position_by_proportion,
 )
 from core.doors import find_openings
-from core.explorer import CLEAR_MARGIN, OPEN_MARGIN
+from core.explorer import CLEAR_MARGIN, OPEN_MARGIN, _line_behind, _pushed
 from core.geometry import Pose2
 from core.mapper import HybridMap, Passage, Space, anchor_delta, place_passage, relax
 
@@ -315,3 +315,51 @@ def test_a_map_seen_through_a_quarter_turn_keeps_its_walls() -> None:
     assert s.supported == (True, True, False, True)  # the old top (unseen) is now the left
     assert (p.wall, p.offset) == ("top", pytest.approx(-0.5))
     assert np.allclose(s.wall_point(p.wall, p.offset), p.xy)
+
+
+def _behind(line: float, stretches: list[tuple[float, float]], per_m: int = 40) -> tuple:
+    # Echoes beyond a 5 m side: a wall ``line`` m behind it, seen along ``stretches``.
+    rng = np.random.default_rng(0)
+    along = np.concatenate([np.linspace(a, b, round((b - a) * per_m)) for a, b in stretches])
+    out = line + rng.normal(0.0, 0.02, len(along))
+    return out, along
+
+
+def test_a_wall_seen_past_the_ends_of_furniture_is_found_behind_the_side() -> None:
+    # The cluttered store's cupboard: the wall 0.75 m behind its face, seen along the metre
+    # free at each end of it.
+    out, along = _behind(0.75, [(-2.5, -1.5), (1.5, 2.5)])
+    line = _line_behind(out, along, 5.0, votes=220)
+    assert line is not None and abs(line - 0.75) < 0.03, line
+    # Seen along one end only, it is still a wall's stretch.
+    out, along = _behind(0.75, [(-2.5, -1.6)])
+    assert _line_behind(out, along, 5.0, votes=220) is not None
+
+
+def test_no_wall_behind_a_side_from_a_corner_arc_a_stray_wall_or_a_room_past_a_door() -> None:
+    # A concave corner's echoes, put on the beam axes near it: many within a few centimetres
+    # along the side (empty_room seed 2 had 42 in one of its quarter metres, 0.63 m behind).
+    out, along = _behind(0.63, [(-2.45, -2.37)], per_m=500)
+    assert len(out) >= 40
+    assert _line_behind(out, along, 5.0, votes=100) is None
+    # A wall's echoes strayed by a pose error, nearer than half a metre behind it.
+    out, along = _behind(0.4, [(-2.5, 2.5)])
+    assert _line_behind(out, along, 5.0, votes=200) is None
+    # A room past a door, its far wall more than a metre behind the side.
+    out, along = _behind(2.5, [(-0.5, 0.5)])
+    assert _line_behind(out, along, 5.0, votes=200) is None
+    # Too few echoes for the side's votes.
+    out, along = _behind(0.75, [(-2.5, -2.2)])
+    assert _line_behind(out, along, 5.0, votes=220) is None
+
+
+def test_a_side_pushed_out_grows_the_rectangle_on_that_side_only() -> None:
+    space = Space(id=1, x=1.0, y=2.0, theta=0.3, width=5.0, height=5.25, wall_votes=(10, 9, 8, 7))
+    pushed = _pushed(space, "top", 0.75, votes=60)
+    assert pushed.height == pytest.approx(6.0) and pushed.width == space.width
+    assert pushed.wall_votes == (10, 60, 8, 7)
+    # The bottom wall stays where it was; the top one moves 0.75 m along its normal.
+    bottom = space.wall_point("bottom", 0.0)
+    assert np.allclose(pushed.wall_point("bottom", 0.0), bottom)
+    top = space.wall_point("top", 0.0) + 0.75 * space.normal("top")
+    assert np.allclose(pushed.wall_point("top", 0.0), top)
