@@ -47,7 +47,7 @@ from core.doors import find_openings
 from core.events import Event, EventKind
 from core.floorplan import FloorPlan
 from core.geometry import Pose2, wrap_angle
-from core.hough import HoughGrid, fit_rectangle
+from core.hough import FlatAccumulatorError, HoughGrid, fit_rectangle
 from core.mapper import (
     WALLS,
     HybridMap,
@@ -136,6 +136,9 @@ MAX_SEE_THROUGH = 3
 BEHIND_RANGE = (0.5, 1.0)
 #: … and the least share of the side's own votes that line must hold.
 BEHIND_SHARE = 0.15
+#: Most the first rectangle's wall with the entry on it may differ in length from the final
+#: one's for the entry's place along it to be carried from one to the other [m].
+CARRY_LENGTH = 0.3
 #: Largest position correction taken from one ring firing against a rectangle [m].
 MAX_POSITION_FIX = 0.4
 #: … and along an axis where two opposite walls confirm it [m]
@@ -308,6 +311,31 @@ def _line_behind(out: FloatArray, along: FloatArray, length: float, votes: int) 
     if int(np.sum(seen >= 5)) < 2:
         return None
     return float(np.median(close[band]))
+
+
+def _carried_offset(first: Space, final: Space, wall: str, point: FloatArray) -> float | None:
+    """Where along ``final``'s ``wall`` the first rectangle ``first`` puts ``point`` [m].
+
+    The first sweep in a space is taken a step past the door the robot came in by, so the
+    first rectangle holds that door's place against the walls at its ends, before the wall
+    following's drift. The place is carried by those ends: the same distance from each end
+    wall both rectangles saw, averaged over the two. ``None`` when neither end was seen by
+    both, or the walls' lengths differ by more than :data:`CARRY_LENGTH` (the first sweep saw
+    only part of the wall, a corridor's side).
+    """
+    half_first = first.wall_length(wall) / 2
+    half_final = final.wall_length(wall) / 2
+    if abs(half_first - half_final) > CARRY_LENGTH / 2:
+        return None
+    offset, _ = first.along(wall, point)
+    # The offset grows toward the top (left and right walls) or the right (top and bottom).
+    ends = ("bottom", "top") if wall in ("left", "right") else ("left", "right")
+    carried = [
+        sign * half_final + offset - sign * half_first
+        for end, sign in zip(ends, (-1.0, 1.0), strict=True)
+        if first.supported[WALLS.index(end)] and final.supported[WALLS.index(end)]
+    ]
+    return float(np.mean(carried)) if carried else None
 
 
 def _pushed(space: Space, wall: str, by: float, votes: int) -> Space:
@@ -913,7 +941,8 @@ class Explorer:
         span_deg: float = 3.0,
     ) -> Space | None:
         """Fit the space's rectangle; with ``near`` [rad], within ±``span_deg`` of that
-        orientation; ``band`` [cells] in place of the options' own."""
+        orientation; ``band`` [cells] in place of the options' own. ``None`` for fewer than
+        8 points, or points no rectangle stands out in."""
         pts = np.concatenate(points) if points else np.zeros((0, 2))
         pts = pts[np.isfinite(pts).all(axis=1)]
         if self._beyond is not None:
@@ -936,7 +965,12 @@ class Explorer:
         if near is not None:
             grid = replace(grid, theta_max_deg=2 * span_deg)
         self.counters["fits"] += 1
-        fit = fit_rectangle(local, grid)
+        try:
+            fit = fit_rectangle(local, grid)
+        except FlatAccumulatorError:
+            # Echoes with no rectangle in them (clutter, a furnished room's points with a
+            # side set aside): no fit, as with too few points.
+            return None
         if near is not None:
             seen = Pose2(0.0, 0.0, base) @ Pose2(fit.x, fit.y, fit.theta)
             fit = replace(fit, x=seen.x, y=seen.y, theta=seen.theta)
@@ -1201,6 +1235,7 @@ class Explorer:
         if space is None:
             return None
         yield self._room_event(space, final=False)
+        first_fit = space
         # The orientation seen before any turn; with anchors, every space is parallel to the
         # first one (the paper's rooms share their axes).
         reference = space.theta
@@ -1254,7 +1289,19 @@ class Explorer:
                 or np.hypot(*(space.wall_point(c[0], c[1]) - entry_xy)) > max(1.5, c[2] / 2)
             ]
             if self.options.anchors:
-                if best is not None:
+                # The door's place along the wall, as the first rectangle saw it from a step
+                # past it and as the wall following saw its opening: their mean, or the one
+                # there is. Each goes wrong on its own: an opening on a short wall is cut
+                # by the side's end (office_corridor's fire door, 1 m in a 2 m wall, came
+                # out 0.2-0.4 m off), a first rectangle by the sweep's arcs.
+                carried = _carried_offset(first_fit, space, facing, entry_xy)
+                if carried is not None and best is None:
+                    wall = facing
+                    seen = space.wall_point(wall, carried)
+                elif carried is not None and best is not None:
+                    wall = facing
+                    seen = space.wall_point(wall, 0.5 * (best[2] + carried))
+                elif best is not None:
                     seen = space.wall_point(best[1], best[2])
                     wall = best[1]
                 else:  # not seen from inside: the wall facing the parent, at the entry point

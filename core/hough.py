@@ -55,6 +55,10 @@ MIN_POINTS = 4
 _MULTIPLE_TOL = 1e-6
 
 
+class FlatAccumulatorError(ValueError):
+    """No rectangle stands out in the points within :data:`SCORE_BUDGET` scored outlines."""
+
+
 def _cells(value: float, cell: float, name: str) -> int:
     """``value`` as a whole number of cells, or a ValueError naming the field."""
     ratio = value / cell
@@ -464,7 +468,8 @@ def fit_rectangle(
     ValueError
         Bad points (shape, NaN or inf, fewer than 4), a search over the memory or work budget,
         or points so unstructured that no rectangle stands out within ``SCORE_BUDGET`` scored
-        outlines (a few seconds): a fit that cannot find a rectangle says so.
+        outlines (a few seconds; :class:`FlatAccumulatorError`): a fit that cannot find a
+        rectangle says so.
 
     Notes
     -----
@@ -508,7 +513,7 @@ def fit_rectangle_stats(
         )
     )
     if stats[2] > SCORE_BUDGET:
-        raise ValueError(
+        raise FlatAccumulatorError(
             f"no rectangle stands out in these {len(pts)} points: the accumulator is too flat "
             f"to search within {SCORE_BUDGET:,} scored outlines (points without structure?)"
         )

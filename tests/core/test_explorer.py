@@ -142,6 +142,46 @@ def test_the_map_is_placed_through_the_start_sweep(name: str) -> None:
     assert statistics.median(errors) < 0.2, errors
 
 
+@pytest.mark.parametrize("seed", [2, 4])
+def test_a_door_in_a_short_end_wall_places_the_space_beyond_it(seed: int) -> None:
+    # office_corridor's two corridors meet at a fire door, 1 m wide in the middle of the 2 m
+    # end walls. From inside the east corridor, the wall following saw the door's opening
+    # cut by the side's end, and anchoring on it alone put the east corridor, and the six
+    # offices placed through it, 0.14 m (seed 2) and 0.23 m (seed 4) off the west one
+    # across the corridors. The door's place as the first sweep past it saw it now counts
+    # too. Measured: 0.07 and 0.04 m.
+    plan = builtin_plan("office_corridor")
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=seed))
+    explorer.run()
+    result = explorer.map_dict()
+    true = Truth.from_plan(plan)
+    score = score_map(result, true)
+    to_world = Pose2.from_dict(result["map_to_world"])
+    rooms = {r["id"]: r for r in result["rooms"]}
+    truth = dict(zip(true.room_ids, true.room_centroids(), strict=True))
+    off = {}
+    for m in score.matched:
+        if m.truth_id in ("corridor_w", "corridor_e"):
+            centre = to_world @ Pose2(rooms[m.map_id]["x"], rooms[m.map_id]["y"], 0.0)
+            off[m.truth_id] = centre.y - truth[m.truth_id][1]
+    assert len(off) == 2, off
+    assert abs(off["corridor_e"] - off["corridor_w"]) < 0.1, off
+
+
+def test_points_no_rectangle_stands_out_in_are_no_fit_not_a_crash(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # office_b_furnitures seed 1 once ended in an error: a furnished room, a side set aside
+    # as seen through, and the refit's accumulator too flat to search. A fit that finds no
+    # rectangle is no fit, as with too few points. Here the search budget is cut so that
+    # any fit gives up.
+    explorer = Explorer.from_plan(builtin_plan("empty_room"), ExploreOptions(seed=0))
+    room = np.random.default_rng(0).uniform(-3, 3, size=(400, 2))
+    assert explorer._fit([room], 0) is not None
+    monkeypatch.setattr("core.hough.SCORE_BUDGET", 10)
+    assert explorer._fit([room], 0) is None
+
+
 def test_furniture_in_a_row_is_not_taken_for_a_wall() -> None:
     # In the cluttered lab (8 × 6 m) a table and a cupboard along y ≈ 4-5 echo like a wall
     # nearer than the real one at y = 6: fitted to everything, the lab came out 3.75 m tall

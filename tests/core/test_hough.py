@@ -9,6 +9,7 @@ import numpy.typing as npt
 import pytest
 
 from core.hough import (
+    FlatAccumulatorError,
     HoughGrid,
     RectangleFit,
     brute_force_rectangle,
@@ -307,5 +308,5 @@ def test_oversized_search_is_refused_before_allocation() -> None:
 def test_points_without_structure_get_a_reason_not_a_hang() -> None:
     pts = np.random.default_rng(1).uniform(-4, 4, size=(20_000, 2))
     grid = HoughGrid.for_points(pts, cell=0.1, theta_step_deg=2)
-    with pytest.raises(ValueError, match="no rectangle stands out"):
+    with pytest.raises(FlatAccumulatorError, match="no rectangle stands out"):
         fit_rectangle(pts, grid)

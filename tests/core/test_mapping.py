@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -14,7 +15,7 @@ from core.correction import (
     position_by_proportion,
 )
 from core.doors import find_openings
-from core.explorer import CLEAR_MARGIN, OPEN_MARGIN, _line_behind, _pushed
+from core.explorer import CLEAR_MARGIN, OPEN_MARGIN, _carried_offset, _line_behind, _pushed
 from core.geometry import Pose2
 from core.mapper import HybridMap, Passage, Space, anchor_delta, place_passage, relax
 
@@ -363,3 +364,32 @@ def test_a_side_pushed_out_grows_the_rectangle_on_that_side_only() -> None:
     assert np.allclose(pushed.wall_point("bottom", 0.0), bottom)
     top = space.wall_point("top", 0.0) + 0.75 * space.normal("top")
     assert np.allclose(pushed.wall_point("top", 0.0), top)
+
+
+def test_the_entry_is_carried_from_the_first_rectangle_by_the_walls_at_its_ends() -> None:
+    # office_corridor's fire door: a corridor's 2 m end wall, its sides seen from the start.
+    # The first sweep saw 4 m of the corridor, the final fit all 10 m, moved by drift.
+    first = Space(id=4, x=1.8, y=0.05, theta=0.0, width=4.0, height=2.0)
+    door = np.array([-0.2, 0.25])  # on the first rectangle's left wall, 0.2 m above its middle
+    final = Space(id=4, x=5.3, y=-0.1, theta=0.0, width=10.0, height=2.0)
+    assert _carried_offset(first, final, "left", door) == pytest.approx(0.2)
+    # A final wall 0.2 m longer: the same distance from each end, averaged …
+    longer = replace(final, height=2.2)
+    assert _carried_offset(first, longer, "left", door) == pytest.approx(0.2)
+    # … or from the one end both rectangles saw.
+    seen_bottom = replace(longer, supported=(True, False, True, True))
+    assert _carried_offset(first, seen_bottom, "left", door) == pytest.approx(0.1)
+    seen_top = replace(longer, supported=(True, True, True, False))
+    assert _carried_offset(first, seen_top, "left", door) == pytest.approx(0.3)
+
+
+def test_no_entry_is_carried_from_a_first_rectangle_that_saw_part_of_the_wall() -> None:
+    # A corridor entered by a door in its side: the first sweep saw 4 m of a 12 m wall.
+    first = Space(id=1, x=0.0, y=0.0, theta=0.0, width=4.0, height=2.0)
+    final = Space(id=1, x=4.0, y=0.0, theta=0.0, width=12.0, height=2.0)
+    assert _carried_offset(first, final, "bottom", np.array([0.5, -1.0])) is None
+    # Neither end wall seen by both.
+    blind = replace(first, supported=(False, True, False, True))
+    same = replace(final, width=4.0)
+    assert _carried_offset(blind, same, "bottom", np.array([0.5, -1.0])) is None
+    assert _carried_offset(first, same, "bottom", np.array([0.5, -1.0])) == pytest.approx(0.5)
