@@ -15,7 +15,12 @@ off), a space's final rectangle is turned onto those axes, and the robot's pose 
 a degree or two off, the doors placed along a long wall were off by tenths of a metre, and so
 was every room behind them. With pose correction, the odometry's distance scale is learned
 from the position fixes (:meth:`Explorer._learn_scale`) and every later distance scaled by it.
-With anchors, once nothing is left to explore, the map is relaxed (:func:`core.mapper.relax`:
+A space's final rectangle has no side the sonar saw through, nor one with a wall close behind
+it (furniture standing before a wall: :meth:`Explorer._fit_enclosing`). With anchors, a new
+space is placed so that the door it was entered by has one place from both sides; from inside,
+that place is the mean of where the wall following saw the door's opening and where the first
+rectangle, fitted a step past the door, put it (:func:`_carried_offset`). Once nothing is left
+to explore, the map is relaxed (:func:`core.mapper.relax`:
 rooms side by side share a wall, whatever chains of doors placed them) and the robot moved
 with the space it is in.
 
