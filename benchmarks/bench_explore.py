@@ -5,7 +5,10 @@ three tables:
 
 1. every built-in plan, anchors and pose correction on, N seeds from S (default 5 from 0;
    seeds the explorer was never tuned on, such as 10-19, tell how it generalises): room and door
-   precision and recall, median room centre and size errors, final pose error, CPU time;
+   precision and recall, median room centre and size errors, final pose error, CPU time.
+   ``shape`` is the median centre error once the matched rooms' mean offset is taken out:
+   how far the map is from the truth in its shape, apart from where it sits as a whole (the
+   first space's place against the start, and everything placed through it);
 2. the paper's Figures 5 and 6 as numbers, on the Figure 3 floor (``paper_floor``), 10 seeds
    at the default odometry errors and at a half and a quarter of them:
    the map with neither anchors nor correction, anchors only (the paper's own simulation),
@@ -28,7 +31,8 @@ import numpy as np
 
 from core.explorer import ExploreOptions, Explorer
 from core.floorplan import builtin_plan, builtin_plans
-from core.metrics import Truth, score_map
+from core.geometry import Pose2
+from core.metrics import MapScore, Truth, score_map
 
 
 def run(name: str, seed: int, **options: Any) -> tuple[dict[str, Any], Any, float, int]:
@@ -39,6 +43,24 @@ def run(name: str, seed: int, **options: Any) -> tuple[dict[str, Any], Any, floa
     cpu = time.process_time() - start
     result = explorer.map_dict()
     return result, score_map(result, Truth.from_plan(plan)), cpu, events
+
+
+def shape_error(result: dict[str, Any], score: MapScore, truth: Truth) -> float | None:
+    """Median centre error of the matched rooms about their mean offset [m]; ``None`` for
+    fewer than two matches (one room is all offset)."""
+    if len(score.matched) < 2:
+        return None
+    to_world = Pose2.from_dict(result["map_to_world"])
+    rooms = {r["id"]: r for r in result["rooms"]}
+    centroids = dict(zip(truth.room_ids, truth.room_centroids(), strict=True))
+    offsets = np.array(
+        [
+            to_world.apply((rooms[m.map_id]["x"], rooms[m.map_id]["y"])).reshape(2)
+            - centroids[m.truth_id]
+            for m in score.matched
+        ]
+    )
+    return float(np.median(np.hypot(*(offsets - offsets.mean(axis=0)).T)))
 
 
 def med(values: list[float | None]) -> float:
@@ -65,11 +87,13 @@ def main() -> None:
     )
     print(
         f"{'plan':16} {'roomP':>6} {'roomR':>6} {'doorP':>6} {'doorR':>6} {'centre':>7} "
-        f"{'size':>6} {'pose':>6} {'cpu s':>6} {'events/s':>9}"
+        f"{'shape':>6} {'size':>6} {'pose':>6} {'cpu s':>6} {'events/s':>9}"
     )
     for name in sorted(builtin_plans()):
         rows = [run(name, seed) for seed in seeds]
         scores = [r[1] for r in rows]
+        truth = Truth.from_plan(builtin_plan(name))
+        shapes = [shape_error(r[0], r[1], truth) for r in rows]
         cpu = [r[2] for r in rows]
         events = [r[3] for r in rows]
         print(
@@ -78,6 +102,7 @@ def main() -> None:
             f"{mean([s.door_precision for s in scores]):6.2f} "
             f"{mean([s.door_recall for s in scores]):6.2f} "
             f"{med([s.median_centre_error for s in scores]):7.2f} "
+            f"{med(shapes):6.2f} "
             f"{med([s.median_size_error for s in scores]):6.2f} "
             f"{med([s.final_pose_error_corrected for s in scores]):6.2f} "
             f"{statistics.fmean(cpu):6.2f} {sum(events) / sum(cpu):9.0f}"
