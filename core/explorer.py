@@ -343,26 +343,6 @@ def _carried_offset(first: Space, final: Space, wall: str, point: FloatArray) ->
     return float(np.mean(carried)) if carried else None
 
 
-def _pushed(space: Space, wall: str, by: float, votes: int) -> Space:
-    """``space`` with ``wall`` moved ``by`` [m] outward, seen with ``votes`` echoes."""
-    k = WALLS.index(wall)
-    across = wall in ("left", "right")
-    centre = np.array([space.x, space.y]) + space.normal(wall) * by / 2
-    wall_votes = list(space.wall_votes)
-    wall_votes[k] = votes
-    supported = list(space.supported)
-    supported[k] = True
-    return replace(
-        space,
-        x=float(centre[0]),
-        y=float(centre[1]),
-        width=space.width + by if across else space.width,
-        height=space.height if across else space.height + by,
-        wall_votes=(wall_votes[0], wall_votes[1], wall_votes[2], wall_votes[3]),
-        supported=(supported[0], supported[1], supported[2], supported[3]),
-    )
-
-
 @njit(cache=True, nogil=True)
 def _swept_clear(a: FloatArray, b: FloatArray, segments: FloatArray, radius: float) -> bool:
     """Whether the segment a–b keeps at least ``radius`` from every segment [m]."""
@@ -1049,7 +1029,7 @@ class Explorer:
             if wider is None or wider.width * wider.height < space.width * space.height + 0.3:
                 if behind is None:
                     return space
-                space = _pushed(space, *behind)
+                space = space.pushed(*behind)
                 continue
             space = wider
         return space
@@ -1300,12 +1280,10 @@ class Explorer:
                 # by the side's end (office_corridor's fire door, 1 m in a 2 m wall, came
                 # out 0.2-0.4 m off), a first rectangle by the sweep's arcs.
                 carried = _carried_offset(first_fit, space, facing, entry_xy)
-                if carried is not None and best is None:
+                if carried is not None:
                     wall = facing
-                    seen = space.wall_point(wall, carried)
-                elif carried is not None and best is not None:
-                    wall = facing
-                    seen = space.wall_point(wall, 0.5 * (best[2] + carried))
+                    offset = carried if best is None else 0.5 * (best[2] + carried)
+                    seen = space.wall_point(wall, offset)
                 elif best is not None:
                     seen = space.wall_point(best[1], best[2])
                     wall = best[1]

@@ -147,6 +147,25 @@ class Space:
         dx, dy = (float(d) for d in np.asarray(delta, dtype=np.float64))
         return replace(self, x=self.x + dx, y=self.y + dy)
 
+    def pushed(self, wall: str, by: float, votes: int) -> Space:
+        """The space with ``wall`` moved ``by`` [m] outward, seen with ``votes`` echoes."""
+        k = WALLS.index(wall)
+        across = wall in ("left", "right")
+        centre = np.array([self.x, self.y]) + self.normal(wall) * by / 2
+        wall_votes = list(self.wall_votes)
+        wall_votes[k] = votes
+        supported = list(self.supported)
+        supported[k] = True
+        return replace(
+            self,
+            x=float(centre[0]),
+            y=float(centre[1]),
+            width=self.width + by if across else self.width,
+            height=self.height if across else self.height + by,
+            wall_votes=(wall_votes[0], wall_votes[1], wall_votes[2], wall_votes[3]),
+            supported=(supported[0], supported[1], supported[2], supported[3]),
+        )
+
     def in_frame(self, frame: Pose2) -> Space:
         """The same rectangle expressed through ``frame`` (new ← this), θ kept canonical.
 

@@ -15,7 +15,7 @@ from core.correction import (
     position_by_proportion,
 )
 from core.doors import find_openings
-from core.explorer import CLEAR_MARGIN, OPEN_MARGIN, _carried_offset, _line_behind, _pushed
+from core.explorer import CLEAR_MARGIN, OPEN_MARGIN, _carried_offset, _line_behind
 from core.geometry import Pose2
 from core.mapper import HybridMap, Passage, Space, anchor_delta, place_passage, relax
 
@@ -356,7 +356,7 @@ def test_no_wall_behind_a_side_from_a_corner_arc_a_stray_wall_or_a_room_past_a_d
 
 def test_a_side_pushed_out_grows_the_rectangle_on_that_side_only() -> None:
     space = Space(id=1, x=1.0, y=2.0, theta=0.3, width=5.0, height=5.25, wall_votes=(10, 9, 8, 7))
-    pushed = _pushed(space, "top", 0.75, votes=60)
+    pushed = space.pushed("top", 0.75, votes=60)
     assert pushed.height == pytest.approx(6.0) and pushed.width == space.width
     assert pushed.wall_votes == (10, 60, 8, 7)
     # The bottom wall stays where it was; the top one moves 0.75 m along its normal.
