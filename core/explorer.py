@@ -127,6 +127,23 @@ CORNER_DEPTH = 2.0
 #: … and at least half of a corner opening's readings must be this much longer than the
 #: follow distance (or have no echo) [m]: a corridor's far wall, not a wall behind furniture.
 CORNER_CLEAR = 2.0
+#: How much nearer the wall ahead than the follow distance a side must end, and how far past
+#: that wall the front sonar must then read, for a door at the corner ahead [m].
+DOOR_MOUTH_DEPTH = 0.15
+DOOR_SEEN_PAST = 1.0
+#: Farthest inside the refitted wall a door ahead (:attr:`SideOpening.ahead`) may be placed
+#: [m]: the first fits of a room that is no rectangle move its walls by half a metre.
+AHEAD_DEPTH = 1.0
+#: How far past the robot's axis a door at the corner ahead is taken to run [m]: a jamb
+#: nearer than this would have echoed into the front beam.
+DOOR_JAMB_PAST = 0.15
+#: Fewest and most last readings of a side, seen through the wall followed, that make a door
+#: running on into the corner the side ended at (:func:`_cut_at_corner`): more are a longer
+#: stretch seen through, the end of furniture followed, not a door the corner cut short.
+CUT_READINGS = (2, 5)
+#: … each deeper than the follow distance by this much, or without echo [m]: a room or a
+#: corridor past the door, not a wall a little behind the furniture followed.
+CUT_DEPTH = 1.0
 #: Most sides one wall-following loop drives (four make a loop of a well-fitted rectangle).
 MAX_SIDES = 8
 #: How deep inside another mapped space the robot must stand for a wall-following side to
@@ -166,6 +183,9 @@ class SideOpening(NamedTuple):
     #: there from one end on (a corridor leaving at the corner). Taken for a passage only
     #: in a space with no other way on.
     corner: bool
+    #: A door at the corner ahead, in the next wall, that the front sonar looked through at
+    #: the side's end (:meth:`Explorer._door_ahead`): ``wall`` is that next wall.
+    ahead: bool = False
 
 
 @dataclass(frozen=True)
@@ -318,6 +338,43 @@ def _line_behind(out: FloatArray, along: FloatArray, length: float, votes: int) 
     return float(np.median(close[band]))
 
 
+def _cut_at_corner(
+    along: FloatArray,
+    ranges: FloatArray,
+    target: float,
+    beam: float,
+    ahead: float | None,
+    narrowest: float,
+) -> tuple[float, float] | None:
+    """A door in the wall followed that runs on into the corner the side ended at, as
+    (where along the side the side sonar began to see through it [m], its width [m]).
+
+    ``along`` and ``ranges`` are the side sonar's readings in order along the side,
+    ``target`` its reading at the follow distance, ``beam`` the beam's footprint on the wall
+    there, ``ahead`` how far ahead the next wall stood when the side ended at the corner
+    (None: it ended otherwise). The side stops a follow distance short of the corner, so
+    the side sonar looks through such a door only for its last few readings, too few for an
+    opening (:func:`~core.doors.find_openings`). Two to five of them (:data:`CUT_READINGS`),
+    deeper than the follow distance by :data:`CUT_DEPTH` or without echo, make a door
+    from where they began (less half the beam) to the corner. None for fewer or more, or
+    for a door narrower than ``narrowest`` or wider than any door.
+    """
+    fewest, most = CUT_READINGS
+    if ahead is None or len(ranges) <= fewest:
+        return None
+    deep = ~(ranges <= target + CUT_DEPTH)  # NaN, inf: no echo
+    n = 0
+    while n < len(deep) and deep[len(deep) - 1 - n]:
+        n += 1
+    if not fewest <= n <= most:
+        return None
+    first = float(along[len(along) - n])
+    width = float(along[-1]) - first + beam / 2 + ahead
+    if not narrowest <= width <= MAX_DOOR_WIDTH:
+        return None
+    return first, width
+
+
 def _carried_offset(first: Space, final: Space, wall: str, point: FloatArray) -> float | None:
     """Where along ``final``'s ``wall`` the first rectangle ``first`` puts ``point`` [m].
 
@@ -424,6 +481,7 @@ class Explorer:
         self._travel = np.zeros(2)
         self._travel_raw = np.zeros(2)
         self._gain_sums = [SCALE_PRIOR, SCALE_PRIOR]
+        self._last_front = math.inf  # the wall following's last front reading [m]
         self.map = HybridMap()
         self.phase = "start"
         self.current: int | None = None
@@ -1241,7 +1299,7 @@ class Explorer:
         # loop's dense readings, which may turn it further than the sweeps' rectangle allowed.
         span = 3.0 if parallel is not None else 8.0
         openings = yield from self._follow_walls(space, points, space_id, reference, span)
-        doors_on = frozenset(o.wall for o in openings if not o.corner)
+        doors_on = frozenset(o.wall for o in openings if not (o.corner or o.ahead))
         space = self._fit_enclosing(points, space_id, reference, span, doors_on) or space
         if parallel is not None:
             # Fitted off the shared axes, the whole space is turned by the robot's heading
@@ -1250,8 +1308,14 @@ class Explorer:
 
         # Openings become passages, placed on the refitted rectangle, on the wall that was
         # being followed when the side sonar saw them.
-        found = self._on_walls(space, [o for o in openings if not o.corner])
+        found = self._on_walls(space, [o for o in openings if not (o.corner or o.ahead)])
         corners = self._on_walls(space, [o for o in openings if o.corner])
+        # A door ahead is placed roughly: a way on only where the side sonar saw no door.
+        ahead = [
+            a
+            for a in self._on_walls(space, [o for o in openings if o.ahead])
+            if not any(f[0] == a[0] and abs(f[1] - a[1]) < (f[2] + a[2]) / 2 for f in found)
+        ]
 
         if entry is not None:
             entry_xy = entry.xy
@@ -1266,13 +1330,17 @@ class Explorer:
                     best = (d, w, offset, width)
             if best is not None:
                 found.remove(best[1:])
-            # A corner opening the robot came in through leads back to the parent.
-            corners = [
-                c
-                for c in corners
-                if c[0] != facing
-                or np.hypot(*(space.wall_point(c[0], c[1]) - entry_xy)) > max(1.5, c[2] / 2)
-            ]
+            # A corner opening or a door ahead the robot came in through leads back to the
+            # parent.
+            corners, ahead = (
+                [
+                    c
+                    for c in kept
+                    if c[0] != facing
+                    or np.hypot(*(space.wall_point(c[0], c[1]) - entry_xy)) > max(1.5, c[2] / 2)
+                ]
+                for kept in (corners, ahead)
+            )
             if self.options.anchors:
                 # The door's place along the wall, as the first rectangle saw it from a step
                 # past it and as the wall following saw its opening: their mean, or the one
@@ -1310,6 +1378,7 @@ class Explorer:
             self.map = self.map.with_passage(replace(entry, dest=space_id))
             yield self._event("passage_found", {"passage": self._passage_dict(entry.id)})
 
+        found += ahead
         if not found:
             # No door out: a corridor leaving at a corner (its side wall simply ends) is the
             # only way on. Elsewhere such an opening is more often a wall out of sight.
@@ -1337,10 +1406,12 @@ class Explorer:
         offset along it, width), one for each opening seen where the wall is."""
         found: list[tuple[str, float, float]] = []
         d = self.options.follow_distance
-        for w, centre_xy, width, corner in openings:
+        for w, centre_xy, width, corner, ahead in openings:
             offset, dist = space.along(w, centre_xy)
-            # A corner opening may be seen from beside a wall's end gone around, farther in.
-            if not -0.4 < dist - d < (CORNER_DEPTH if corner else 0.4):
+            # A corner opening may be seen from beside a wall's end gone around, farther in;
+            # a door ahead, from where the wall was fitted before the refit moved it.
+            deepest = CORNER_DEPTH if corner else AHEAD_DEPTH if ahead else 0.4
+            if not -0.4 < dist - d < deepest:
                 continue  # not where the refitted wall is: seen from a wall that was not one
             half = space.wall_length(w) / 2
             if abs(offset) > half:
@@ -1579,8 +1650,7 @@ class Explorer:
             # has gone through a door, and ends there.
             inside = space if k >= 4 else None
             found = yield from self._follow_side(space, wall, heading, points, track, inside)
-            for start, end, width, corner in found:
-                openings.append(SideOpening(wall, (start + end) / 2, width, corner))
+            openings.extend(found)
             if k >= 3:
                 space = self._fit(points, space_id, near=reference, span_deg=span_deg) or space
                 if all(self._followed(space, w, track) >= 0.6 for w in sides):
@@ -1613,9 +1683,10 @@ class Explorer:
         points: list[FloatArray],
         track: list[tuple[str, FloatArray]],
         inside: Space | None = None,
-    ) -> Generator[Event, None, list[tuple[FloatArray, FloatArray, float, bool]]]:
-        """Follow one wall until the next; returns [(start xy, end xy, width, corner)] of
-        openings (``corner``: see :attr:`SideOpening.corner`).
+    ) -> Generator[Event, None, list[SideOpening]]:
+        """Follow one wall until the next; returns the openings seen: on ``wall`` by the side
+        sonar and, for a door at the corner ahead the front sonar looked through
+        (:meth:`_door_ahead`), on the next wall.
 
         Every position driven through is added to ``track`` with ``wall``. With
         ``inside``, the side also ends where the robot leaves that rectangle by 0.3 m. It
@@ -1643,6 +1714,8 @@ class Explorer:
         travelled = 0.0
         direction = np.array([math.cos(heading), math.sin(heading)])
         detours = steps = 0
+        through: SideOpening | None = None
+        cornered: float | None = None  # at a corner: how far ahead the next wall stood [m]
         # Whether the side has been out of every other mapped space: only then does coming
         # into one end it (a side that starts in one, at an open end, goes on).
         out_of_others = False
@@ -1662,7 +1735,11 @@ class Explorer:
                     ok = yield from self._detour(space, heading)
                     if ok:
                         continue
-                break  # blocked for good: this side ends here
+                # Blocked for good: this side ends here; in a door's mouth, a jamb beside
+                # the way, when the front sonar looks on through the wall ahead.
+                if ranges:
+                    through = self._through_ahead(space, next_name, heading, ranges, target)
+                break
             yield from self._drive(step, chunk=step, sense=False)
             travelled += step
             self.counters["ring_firings"] += 1
@@ -1708,6 +1785,7 @@ class Explorer:
                 resid_s.clear()
                 resid.clear()
             ahead = float(r[FRONT])
+            self._last_front = ahead
             if ahead <= stop_front + 0.05:
                 # The next wall at the follow distance: a corner, unless the fit saw that
                 # wall far ahead and the way on is blocked (not just an edge in the beam).
@@ -1725,6 +1803,7 @@ class Explorer:
                         resid_s.clear()
                         resid.clear()
                         continue
+                cornered = ahead + front.x
                 break
             if inside is not None and not inside.contains(self.estimate.xy, margin=-0.3):
                 break  # out of the space (through a door)
@@ -1736,7 +1815,9 @@ class Explorer:
             else:
                 out_of_others = True
             if firm_ahead and self._distance_to_wall(space, next_name) < d - 0.5:
-                break  # past a wall the fit saw well: the sonar looks through a door ahead
+                # Past a wall the fit saw well: the sonar looks through a door ahead.
+                through = self._through_ahead(space, next_name, heading, ranges, target, ahead)
+                break
         if len(along) < 2:
             return []
         s = np.asarray(along)
@@ -1750,13 +1831,14 @@ class Explorer:
             * target
             * math.tan(self.sonar_model.fov / 2 if self.sonar_model.fov else right.fov / 2)
         )
-        for o in find_openings(
+        found = find_openings(
             s[idx],
             np.asarray(ranges)[idx],
             np.full(len(idx), target),
             margin=OPEN_MARGIN,
             core_margin=CLEAR_MARGIN,
-        ):
+        )
+        for o in found:
             # The beam sees the jambs before and after the opening: widen by its footprint.
             start = positions[idx[np.argmin(np.abs(s[idx] - o.start))]]
             end = positions[idx[np.argmin(np.abs(s[idx] - o.end))]]
@@ -1780,8 +1862,66 @@ class Explorer:
                     seen = np.asarray(ranges)[idx][over]
                     if np.mean(~(seen <= target + CORNER_CLEAR)) < 0.5:  # NaN, inf: deep
                         continue
-            out.append((start, end, o.width + beam, corner))
+            out.append(SideOpening(wall, (start + end) / 2, o.width + beam, corner))
+        narrowest = 2 * opts.robot_radius + 0.15
+        cut = _cut_at_corner(s[idx], np.asarray(ranges)[idx], target, beam, cornered, narrowest)
+        if cut is not None and not any(o.end >= cut[0] for o in found):
+            first, width = cut
+            jamb = positions[idx[np.argmin(np.abs(s[idx] - first))]] - direction * beam / 2
+            out.append(SideOpening(wall, jamb + direction * (width / 2), width, corner=False))
+        if through is not None:
+            out.append(through)
         return out
+
+    def _through_ahead(
+        self,
+        space: Space,
+        ahead: str,
+        heading: float,
+        ranges: list[float],
+        target: float,
+        front: float | None = None,
+    ) -> SideOpening | None:
+        """:meth:`_door_ahead` at a side's end, from its side readings (``target`` is the
+        side sonar's reading at the follow distance) and the last front one."""
+        if front is None:
+            front = self._last_front
+        d = self.options.follow_distance
+        # How far the wall followed is: the side sonar's last readings of it (the fit may
+        # put that wall off by more than a door's width, the first time).
+        sides = [v for v in ranges[-5:] if abs(v - target) < 0.3]
+        beside = (float(np.median(sides)) if sides else target) + d - target
+        return self._door_ahead(space, ahead, heading, front, beside)
+
+    def _door_ahead(
+        self, space: Space, ahead: str, heading: float, front: float, beside: float
+    ) -> SideOpening | None:
+        """A door in the wall ``ahead``, at its corner with the wall followed (``beside``
+        metres to the right), the front sonar reading ``front`` through it; as an opening
+        of ``ahead`` (:attr:`SideOpening.ahead`), or None.
+
+        A side whose next wall has a door at the corner ends in the doorway's mouth, the
+        front sonar looking through. The next side's sonar never sees that door: it starts
+        beside the jamb, whose edge echoes short. The door is taken to run from the corner
+        (the wall followed) to just past the robot, where the jamb would have echoed into
+        the front beam. Its place is rough (the traverse looks for it on either side); what
+        counts is that the space has a way on there.
+        """
+        d = self.options.follow_distance
+        past = self._distance_to_wall(space, ahead)
+        if past > d - DOOR_MOUTH_DEPTH:
+            return None  # stopped short of the wall ahead, as at any corner
+        if math.isfinite(front) and front < past - self.ring[FRONT].x + DOOR_SEEN_PAST:
+            return None  # the wall is there after all, a little farther than fitted
+        width = beside + DOOR_JAMB_PAST
+        if not 2 * self.options.robot_radius + 0.15 <= width <= MAX_DOOR_WIDTH:
+            return None
+        forward = np.array([math.cos(heading), math.sin(heading)])
+        to_right = np.array([math.sin(heading), -math.cos(heading)])
+        # The door's middle, a follow distance in front of the wall ahead (where the side
+        # sonar's openings are placed, along the wall followed).
+        centre = self.estimate.xy + to_right * (beside - width / 2) + forward * (past - d)
+        return SideOpening(ahead, centre, width, corner=False, ahead=True)
 
     def _step_around(
         self, heading: float, target: float, points: list[FloatArray]

@@ -590,6 +590,47 @@ def test_a_room_with_no_door_but_a_corridor_leaving_at_its_corner_is_left_throug
         assert [p["width"] for p in m["passages"]] == [pytest.approx(3.5, abs=0.15)], seed
 
 
+def _corner_door_plan(door_x: float) -> FloorPlan:
+    """A 5 × 4 m room under a 9 m corridor, a 0.9 m door between them at ``door_x``."""
+    return FloorPlan.from_dict(
+        {
+            "format": "roomgraph.floorplan/1",
+            "name": "a door at a corner",
+            "rooms": [
+                {"id": "a", "x": 2.5, "y": 2.0, "width": 5.0, "height": 4.0, "theta": 0.0},
+                {"id": "b", "x": 2.5, "y": 5.1, "width": 9.0, "height": 2.0, "theta": 0.0},
+            ],
+            "doors": [{"id": "ab", "between": ["a", "b"], "x": door_x, "y": 4.05, "width": 0.9}],
+            "obstacles": [],
+            "start": {"x": 2.0, "y": 2.0, "theta": 0.0},
+        }
+    )
+
+
+@pytest.mark.parametrize(
+    "door_x",
+    [
+        # Flush with the right wall: the right side, driven up it, ends in the doorway's
+        # mouth, the front sonar looking through; the top side starts beside the jamb.
+        4.55,
+        # Flush with the left wall: the top side ends a follow distance short of the corner,
+        # its side sonar through the door for its last two readings, too few for an opening.
+        0.45,
+    ],
+)
+def test_a_door_flush_with_a_corner_is_found(door_x: float) -> None:
+    # Doors beside a room's corner are common in real buildings (lab_a's start room has
+    # only such a door). Neither was ever found: the room was mapped alone, on every seed.
+    # Measured, seeds 0-3: both rooms and the door, on every seed.
+    plan = _corner_door_plan(door_x)
+    for seed in range(4):
+        explorer = Explorer.from_plan(plan, ExploreOptions(seed=seed))
+        explorer.run()
+        score = score_map(explorer.map_dict(), Truth.from_plan(plan))
+        assert score.room_recall == 1.0 and score.room_precision == 1.0, seed
+        assert score.door_recall == 1.0 and score.door_precision == 1.0, seed
+
+
 def test_the_odometry_scale_is_learned_from_the_position_fixes() -> None:
     # Odometry twice the default errors reads every distance 4 % long. Each position fix
     # along an axis tells the true travel since the last one there; their least squares

@@ -15,7 +15,14 @@ from core.correction import (
     position_by_proportion,
 )
 from core.doors import find_openings
-from core.explorer import CLEAR_MARGIN, OPEN_MARGIN, _carried_offset, _line_behind
+from core.explorer import (
+    CLEAR_MARGIN,
+    CUT_DEPTH,
+    OPEN_MARGIN,
+    _carried_offset,
+    _cut_at_corner,
+    _line_behind,
+)
 from core.geometry import Pose2
 from core.mapper import HybridMap, Passage, Space, anchor_delta, place_passage, relax
 
@@ -75,6 +82,38 @@ def test_find_openings_rejects_bad_arrays() -> None:
         find_openings([0, 1], [1.0], [1.0, 1.0])
     with pytest.raises(ValueError, match="increasing"):
         find_openings([0, 1, 1], [1, 1, 1], [1, 1, 1])
+
+
+def test_a_door_cut_off_by_the_corner_a_side_ends_at() -> None:
+    # The top side of a room, driven west at 0.4 m from the wall (0.1 m steps, a 0.21 m beam
+    # footprint), ends 0.6 m short of the corner. A 0.9 m door runs from the corner: the side
+    # sonar saw through it for the last two readings. The door: from the first of them, less
+    # half the beam, to the corner.
+    along = np.arange(0.0, 4.0, 0.1)
+    ranges = np.full(len(along), 0.4)
+    ranges[-2:] = [2.5, np.inf]
+    cut = _cut_at_corner(along, ranges, 0.4, 0.21, 0.6, 0.55)
+    assert cut is not None
+    first, width = cut
+    assert first == pytest.approx(3.8)
+    assert width == pytest.approx(0.1 + 0.105 + 0.6)
+    # One reading is a missed echo, not a door; a side that did not end at a corner, or
+    # saw through the wall all along, says nothing; nor does a wall just past the follow
+    # distance (a wall behind the furniture followed).
+    one = np.full(len(along), 0.4)
+    one[-1] = np.inf
+    assert _cut_at_corner(along, one, 0.4, 0.21, 0.6, 0.55) is None
+    assert _cut_at_corner(along, ranges, 0.4, 0.21, None, 0.55) is None
+    assert _cut_at_corner(along, np.full(len(along), np.inf), 0.4, 0.21, 0.6, 0.55) is None
+    near = ranges.copy()
+    near[-2:] = 0.4 + CUT_DEPTH - 0.05
+    assert _cut_at_corner(along, near, 0.4, 0.21, 0.6, 0.55) is None
+    # Past the end of furniture followed, a metre seen through: no door cut short.
+    long = np.full(len(along), 0.4)
+    long[-10:] = 2.6
+    assert _cut_at_corner(along, long, 0.4, 0.21, 0.6, 0.55) is None
+    # Narrower than the robot can pass: no door.
+    assert _cut_at_corner(along, ranges, 0.4, 0.21, 0.2, 0.55) is None
 
 
 @pytest.mark.parametrize("delta_deg", [-3.0, -0.5, 0.0, 1.0, 4.0])
