@@ -169,6 +169,9 @@ MAX_PAIRED_FIX = 1.0
 #: and the most the learned scale may differ from 1 (a Pioneer's wheels are a few % off).
 SCALE_PRIOR = 20.0
 MAX_SCALE_ERROR = 0.05
+#: Largest heading fix taken from the walls one sweep sees square on [rad]
+#: (:meth:`Explorer._relocalise`); past 45° a quarter turn is ambiguous.
+MAX_SWEEP_HEADING_FIX = math.radians(30.0)
 #: The reason of the position fixes made while following a wall.
 WALL_FOLLOWING = "wall following"
 
@@ -1429,12 +1432,15 @@ class Explorer:
                 found[found.index(twin)] = (w, offset, width)
         return found
 
-    def _sweep_axes(self) -> float | None:
-        """The orientation of the walls the last sweep saw square on [rad], or None when
-        fewer than two of them agree (:func:`core.sweeps.sweep_axes`)."""
-        if self._last_sweep is None:
+    def _sweep_axes(self, sweep: tuple[FloatArray, Pose2] | None = None) -> float | None:
+        """The orientation of the walls a sweep (its ranges and the pose it was taken from;
+        by default the last of the exploration's) saw square on [rad], or None when fewer
+        than two of them agree (:func:`core.sweeps.sweep_axes`)."""
+        if sweep is None:
+            sweep = self._last_sweep
+        if sweep is None:
             return None
-        ranges, pose = self._last_sweep
+        ranges, pose = sweep
         yaws = np.array([sp.yaw for sp in self.sweep])
         half_beam = (self.sonar_model.fov or self.sweep[0].fov) / 2
         axes = sweep_axes(square_on_walls(ranges, yaws, half_beam))
@@ -1548,14 +1554,30 @@ class Explorer:
         return shift
 
     def _relocalise(self, space: Space) -> Generator[Event, None, bool]:
-        """Fix the position in ``space`` from a sweep, however far off within a metre.
+        """Fix the heading and then the position in ``space`` from a sweep, the position
+        however far off within a metre.
 
-        Returns (as the generator's value) whether the position was moved."""
+        The heading: the walls the sweep saw square on lie along the space's axes (modulo a
+        quarter turn, to within :data:`MAX_SWEEP_HEADING_FIX`). Tries at a door turn the robot
+        back and forth, and each turn adds its error: after a few, the robot aims metres
+        wide of a door across the space, however well its position is fixed.
+
+        Returns (as the generator's value) whether the pose was moved."""
+        self.counters["sweeps"] += 1
         ranges, event = self._fire(self.sweep, "sweep")
         yield event
+        turned = False
+        axes = self._sweep_axes((ranges, self.estimate))
+        if axes is not None:
+            delta = _off_axes(axes, space.theta)
+            if math.radians(0.5) < abs(delta) <= MAX_SWEEP_HEADING_FIX:
+                before = self.estimate
+                self.estimate = Pose2(before.x, before.y, before.theta - delta)
+                yield self._correction_event(before, "heading from a sweep")
+                turned = True
         shift = self._sweep_shift(space, ranges, self.estimate, tolerance=1.0)
         if shift is None or float(np.hypot(*shift)) < 0.05:
-            return False
+            return turned
         before = self.estimate
         self.estimate = Pose2(before.x + float(shift[0]), before.y + float(shift[1]), before.theta)
         yield self._correction_event(before, "sweep after a failed passage")

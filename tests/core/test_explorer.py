@@ -501,9 +501,10 @@ def test_a_scan_position_past_an_unseen_side_is_not_reached_through_a_door() -> 
 
 
 def test_a_sweep_puts_back_a_robot_lost_by_most_of_a_metre() -> None:
-    # After every try at a door failed, the robot sweeps and matches the walls it sees square
-    # on to its space's rectangle. A 6 × 4 m room, the robot really at the start (the mapper
-    # frame's origin) but believing itself 0.6 m east, 0.5 m south and 3° off.
+    # After every try at a door failed, the robot sweeps: the walls it sees square on give
+    # its heading against the space's axes, then, matched to its rectangle, its position. A
+    # 6 × 4 m room, the robot really at the start (the mapper frame's origin) but believing
+    # itself 0.6 m east, 0.5 m south and 3° off.
     plan = FloorPlan.from_dict(
         {
             "format": "roomgraph.floorplan/1",
@@ -519,7 +520,14 @@ def test_a_sweep_puts_back_a_robot_lost_by_most_of_a_metre() -> None:
     explorer.estimate = Pose2(0.6, -0.5, np.radians(3.0))
     assert _run_generator(explorer._relocalise(room)) is True
     assert np.hypot(explorer.estimate.x, explorer.estimate.y) < 0.06
-    assert explorer.estimate.theta == pytest.approx(np.radians(3.0))  # the sweep fixes no heading
+    assert abs(np.degrees(explorer.estimate.theta)) < 0.5
+    # lab_a seed 0 once turned its heading 17° off in tries at one door after another, and
+    # then aimed 8 m wide of a door 20 m down a corridor: 20° off and 0.3 m out, it is put
+    # back (measured: 0.2°, 0.01 m).
+    explorer.estimate = Pose2(0.3, 0.1, np.radians(20.0))
+    assert _run_generator(explorer._relocalise(room)) is True
+    assert abs(np.degrees(explorer.estimate.theta)) < 0.5
+    assert np.hypot(explorer.estimate.x, explorer.estimate.y) < 0.06
     # More than a metre off, the walls seen are not taken for the room's: nothing moves.
     explorer.estimate = Pose2(1.6, 0.0, 0.0)
     assert _run_generator(explorer._relocalise(room)) is False
