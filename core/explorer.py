@@ -170,8 +170,13 @@ MAX_PAIRED_FIX = 1.0
 SCALE_PRIOR = 20.0
 MAX_SCALE_ERROR = 0.05
 #: Largest heading fix taken from the walls one sweep sees square on [rad]
-#: (:meth:`Explorer._relocalise`); past 45° a quarter turn is ambiguous.
+#: (:meth:`Explorer._sweep_heading`); past 45° a quarter turn is ambiguous …
 MAX_SWEEP_HEADING_FIX = math.radians(30.0)
+#: … how near where the rectangle puts it such a wall must be read [m] (a position a metre
+#: off is what the sweep after a failed passage also fixes) …
+SWEEP_WALL_TOLERANCE = 0.6
+#: … and how closely [rad] the walls seen must agree on the turn.
+SWEEP_HEADING_SPREAD = math.radians(4.0)
 #: The reason of the position fixes made while following a wall.
 WALL_FOLLOWING = "wall following"
 
@@ -1553,35 +1558,77 @@ class Explorer:
             return None
         return shift
 
-    def _relocalise(self, space: Space) -> Generator[Event, None, bool]:
-        """Fix the heading and then the position in ``space`` from a sweep, the position
-        however far off within a metre.
+    def _sweep_heading(self, space: Space, ranges: FloatArray, pose: Pose2) -> float | None:
+        """How far the heading of ``pose`` is turned [rad], by the walls of ``space`` the
+        sweep ``ranges`` (fired at ``pose``) saw square on; None unless two or more agree.
 
-        The heading: the walls the sweep saw square on lie along the space's axes (modulo a
-        quarter turn, to within :data:`MAX_SWEEP_HEADING_FIX`). Tries at a door turn the robot
-        back and forth, and each turn adds its error: after a few, the robot aims metres
-        wide of a door across the space, however well its position is fixed.
+        Each wall seen square on (:func:`core.sweeps.square_on_walls`: the centre of its
+        valley in the range profile, at its perpendicular range whatever the heading's
+        error) is taken for a wall of the rectangle the fit saw whose normal lies within
+        :data:`MAX_SWEEP_HEADING_FIX` of its bearing and whose distance it reads to within
+        :data:`SWEEP_WALL_TOLERANCE`: not a slanted wall, nor one through a door. Each gives
+        the turn between its bearing and that normal; two or more must agree within
+        :data:`SWEEP_HEADING_SPREAD`, and the most that do give the turn.
+        """
+        yaws = np.array([sp.yaw for sp in self.sweep])
+        reach = float(
+            np.mean([sp.x * math.cos(sp.yaw) + sp.y * math.sin(sp.yaw) for sp in self.sweep])
+        )
+        half_beam = (self.sonar_model.fov or self.sweep[0].fov) / 2
+        centre = np.array([space.x, space.y])
+        turns: list[float] = []
+        for seen in square_on_walls(ranges, yaws, half_beam):
+            bearing = pose.theta + seen.bearing
+            dist = seen.depth + reach
+            for k, wall in enumerate(WALLS):
+                n = space.normal(wall)
+                turn = wrap_angle(bearing - math.atan2(n[1], n[0]))
+                if not space.supported[k] or abs(turn) > MAX_SWEEP_HEADING_FIX:
+                    continue
+                line = space.half(wall) + float(centre @ n)
+                if abs(line - dist - float(pose.xy @ n)) <= SWEEP_WALL_TOLERANCE:
+                    turns.append(turn)
+        # The largest set that agrees (a wall's valley skewed by a door beside it is off).
+        t = np.sort(turns)
+        count = np.searchsorted(t, t + SWEEP_HEADING_SPREAD, side="right") - np.arange(len(t))
+        best = int(np.argmax(count)) if len(t) else 0
+        if len(t) == 0 or count[best] < 2:
+            return None
+        return float(np.mean(t[best : best + int(count[best])]))
+
+    def _relocalise(self, space: Space) -> Generator[Event, None, bool]:
+        """Fix the heading and the position in ``space`` from a sweep, the position however
+        far off within a metre.
+
+        The heading: the walls of the space the sweep saw square on (:meth:`_sweep_heading`).
+        Tries at a door turn the robot back and forth, and each turn adds its error: after a
+        few, the robot aims metres wide of a door across the space, however well its
+        position is fixed. Where the position is too far off for those walls to be told
+        apart from others, the heading is tried again once the position is fixed.
 
         Returns (as the generator's value) whether the pose was moved."""
         self.counters["sweeps"] += 1
         ranges, event = self._fire(self.sweep, "sweep")
         yield event
-        turned = False
-        axes = self._sweep_axes((ranges, self.estimate))
-        if axes is not None:
-            delta = _off_axes(axes, space.theta)
-            if math.radians(0.5) < abs(delta) <= MAX_SWEEP_HEADING_FIX:
+        turned = moved = False
+        for _ in range(2):
+            delta = None if turned else self._sweep_heading(space, ranges, self.estimate)
+            if delta is not None and abs(delta) > math.radians(0.5):
                 before = self.estimate
                 self.estimate = Pose2(before.x, before.y, before.theta - delta)
                 yield self._correction_event(before, "heading from a sweep")
                 turned = True
-        shift = self._sweep_shift(space, ranges, self.estimate, tolerance=1.0)
-        if shift is None or float(np.hypot(*shift)) < 0.05:
-            return turned
-        before = self.estimate
-        self.estimate = Pose2(before.x + float(shift[0]), before.y + float(shift[1]), before.theta)
-        yield self._correction_event(before, "sweep after a failed passage")
-        return True
+            shift = self._sweep_shift(space, ranges, self.estimate, tolerance=1.0)
+            if shift is not None and float(np.hypot(*shift)) >= 0.05:
+                before = self.estimate
+                self.estimate = Pose2(
+                    before.x + float(shift[0]), before.y + float(shift[1]), before.theta
+                )
+                yield self._correction_event(before, "sweep after a failed passage")
+                moved = True
+            if turned or not moved:
+                break
+        return turned or moved
 
     def _square_up(
         self, space: Space, parallel: float, points: list[FloatArray]

@@ -528,6 +528,14 @@ def test_a_sweep_puts_back_a_robot_lost_by_most_of_a_metre() -> None:
     assert _run_generator(explorer._relocalise(room)) is True
     assert abs(np.degrees(explorer.estimate.theta)) < 0.5
     assert np.hypot(explorer.estimate.x, explorer.estimate.y) < 0.06
+    # Walls the rectangle does not put where they are seen (a space mapped 4 m wider and
+    # 2 m deeper than the room) fix no heading, however square on: on lab_d seed 0 a sweep's
+    # walls, taken for the axes of the space the robot believed it stood in, once turned
+    # the heading 12.8° the wrong way.
+    wrong = Space(0, 1.0, 0.5, 0.0, 10.0, 6.0)
+    explorer.estimate = Pose2(0.0, 0.0, np.radians(12.0))
+    _run_generator(explorer._relocalise(wrong))
+    assert explorer.estimate.theta == pytest.approx(np.radians(12.0))
     # More than a metre off, the walls seen are not taken for the room's: nothing moves.
     explorer.estimate = Pose2(1.6, 0.0, 0.0)
     assert _run_generator(explorer._relocalise(room)) is False
