@@ -9,17 +9,22 @@ The pose is corrected (when pose correction is on) against the rectangle of the 
 robot is in: the heading from the drift of a side range along a wall (wall following, and any
 straight leg beside a wall), the position by proportion from one ring firing (a fix that would
 jump more than :data:`MAX_POSITION_FIX` is refused), along a wall at a mapped door found again
-with the side sonar, and, with anchors, the heading from a new space's first rectangle, whose
-axes the paper's floors share with the first space's. With anchors (pose correction on or
-off), a space's final rectangle is turned onto those axes, and the robot's pose with it: left
-a degree or two off, the doors placed along a long wall were off by tenths of a metre, and so
-was every room behind them. With pose correction, the odometry's distance scale is learned
-from the position fixes (:meth:`Explorer._learn_scale`) and every later distance scaled by it.
+with the side sonar, after every try at a door failed the heading and the position from a
+sweep (:meth:`Explorer._relocalise`), and, with anchors, the heading from a new space's first
+rectangle, whose axes the paper's floors share with the first space's. With anchors (pose
+correction on or off), a space's final rectangle is turned onto those axes, and the robot's
+pose with it: left a degree or two off, the doors placed along a long wall were off by tenths
+of a metre, and so was every room behind them. With pose correction, the odometry's distance
+scale is learned from the position fixes (:meth:`Explorer._learn_scale`) and every later
+distance scaled by it.
 A space's final rectangle has no side the sonar saw through, nor one with a wall close behind
 it (furniture standing before a wall: :meth:`Explorer._fit_enclosing`). With anchors, a new
 space is placed so that the door it was entered by has one place from both sides; from inside,
 that place is the mean of where the wall following saw the door's opening and where the first
-rectangle, fitted a step past the door, put it (:func:`_carried_offset`). Once nothing is left
+rectangle, fitted a step past the door, put it (:func:`_carried_offset`). Passages are the
+openings the side sonar sees in the wall followed, and doors flush with a corner, which it
+does not: one the side runs into, seen through by the front sonar (:meth:`Explorer._door_ahead`),
+and one the corner the side stops at cuts short (:func:`_cut_at_corner`). Once nothing is left
 to explore, the map is relaxed (:func:`core.mapper.relax`:
 rooms side by side share a wall, whatever chains of doors placed them) and the robot moved
 with the space it is in.
@@ -1437,15 +1442,12 @@ class Explorer:
                 found[found.index(twin)] = (w, offset, width)
         return found
 
-    def _sweep_axes(self, sweep: tuple[FloatArray, Pose2] | None = None) -> float | None:
-        """The orientation of the walls a sweep (its ranges and the pose it was taken from;
-        by default the last of the exploration's) saw square on [rad], or None when fewer
-        than two of them agree (:func:`core.sweeps.sweep_axes`)."""
-        if sweep is None:
-            sweep = self._last_sweep
-        if sweep is None:
+    def _sweep_axes(self) -> float | None:
+        """The orientation of the walls the last sweep saw square on [rad], or None when
+        fewer than two of them agree (:func:`core.sweeps.sweep_axes`)."""
+        if self._last_sweep is None:
             return None
-        ranges, pose = sweep
+        ranges, pose = self._last_sweep
         yaws = np.array([sp.yaw for sp in self.sweep])
         half_beam = (self.sonar_model.fov or self.sweep[0].fov) / 2
         axes = sweep_axes(square_on_walls(ranges, yaws, half_beam))
@@ -1981,7 +1983,7 @@ class Explorer:
         if past > d - DOOR_MOUTH_DEPTH:
             return None  # stopped short of the wall ahead, as at any corner
         if math.isfinite(front) and front < past - self.ring[FRONT].x + DOOR_SEEN_PAST:
-            return None  # the wall is there after all, a little farther than fitted
+            return None  # a wall within a metre past the fitted one: no room beyond
         width = beside + DOOR_JAMB_PAST
         if not 2 * self.options.robot_radius + 0.15 <= width <= MAX_DOOR_WIDTH:
             return None
