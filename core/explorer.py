@@ -494,7 +494,6 @@ class Explorer:
         self._travel = np.zeros(2)
         self._travel_raw = np.zeros(2)
         self._gain_sums = [SCALE_PRIOR, SCALE_PRIOR]
-        self._last_front = math.inf  # the wall following's last front reading [m]
         self.map = HybridMap()
         self.phase = "start"
         self.current: int | None = None
@@ -1787,6 +1786,7 @@ class Explorer:
         detours = steps = 0
         through: SideOpening | None = None
         cornered: float | None = None  # at a corner: how far ahead the next wall stood [m]
+        ahead = math.inf  # the front sonar's last reading [m]
         # Whether the side has been out of every other mapped space: only then does coming
         # into one end it (a side that starts in one, at an open end, goes on).
         out_of_others = False
@@ -1809,7 +1809,7 @@ class Explorer:
                 # Blocked for good: this side ends here; in a door's mouth, a jamb beside
                 # the way, when the front sonar looks on through the wall ahead.
                 if ranges:
-                    through = self._through_ahead(space, next_name, heading, ranges, target)
+                    through = self._through_ahead(space, next_name, heading, ranges, target, ahead)
                 break
             yield from self._drive(step, chunk=step, sense=False)
             travelled += step
@@ -1856,7 +1856,6 @@ class Explorer:
                 resid_s.clear()
                 resid.clear()
             ahead = float(r[FRONT])
-            self._last_front = ahead
             if ahead <= stop_front + 0.05:
                 # The next wall at the follow distance: a corner, unless the fit saw that
                 # wall far ahead and the way on is blocked (not just an edge in the beam).
@@ -1951,12 +1950,10 @@ class Explorer:
         heading: float,
         ranges: list[float],
         target: float,
-        front: float | None = None,
+        front: float,
     ) -> SideOpening | None:
         """:meth:`_door_ahead` at a side's end, from its side readings (``target`` is the
-        side sonar's reading at the follow distance) and the last front one."""
-        if front is None:
-            front = self._last_front
+        side sonar's reading at the follow distance) and the last ``front`` one."""
         d = self.options.follow_distance
         # How far the wall followed is: the side sonar's last readings of it (the fit may
         # put that wall off by more than a door's width, the first time).
