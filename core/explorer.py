@@ -27,7 +27,12 @@ does not: one the side runs into, seen through by the front sonar (:meth:`Explor
 and one the corner the side stops at cuts short (:func:`_cut_at_corner`). Once nothing is left
 to explore, the map is relaxed (:func:`core.mapper.relax`:
 rooms side by side share a wall, whatever chains of doors placed them) and the robot moved
-with the space it is in.
+with the space it is in. The first space is explored before the distance scale is learned:
+where it is longer than the sonar reaches, its length may be the wheels' reading, and it is
+rescaled by the learned scale if the map then agrees with itself better
+(:meth:`Explorer._rescaled_root`). A sweep's run of readings at one depth is taken for a
+wall seen square on only if the beams along that wall's normal do not see through it: a door
+jamb's edge echoes at one depth too (:meth:`Explorer._sweep_shift`).
 
 What the robot knows and what the simulator knows are kept apart: the mapper sees only
 odometry and sonar ranges; the true pose (``world``) is used to simulate them, to keep the
@@ -66,7 +71,7 @@ from core.mapper import (
     anchor_delta,
     map_number,
     place_passage,
-    relax,
+    relax_cost,
 )
 from core.robot import ROBOT_RADIUS, OdometryModel, Robot, RobotState
 from core.sonar import SonarModel, SonarSpec, rotating_sonar, simulate_scan, six_sonar_ring
@@ -102,6 +107,16 @@ def constant_depth_runs(ranges: FloatArray, tol: float = 0.02, min_run: int = 3)
     if len(current) >= min_run:
         out.append(np.array(current))
     return out
+
+
+def _scaled_about(pose: Pose2, space: Space, scale: tuple[float, float]) -> Pose2:
+    """``pose`` with its position scaled about ``space``'s centre by ``scale`` along the
+    space's width and height (its heading kept)."""
+    centre = np.array([space.x, space.y])
+    u, v = space.tangent("bottom"), space.tangent("right")
+    d = pose.xy - centre
+    xy = centre + u * float(d @ u) * scale[0] + v * float(d @ v) * scale[1]
+    return Pose2(float(xy[0]), float(xy[1]), pose.theta)
 
 
 # Ring indices of the default six-sonar ring (core.sonar.six_sonar_ring).
@@ -166,6 +181,12 @@ BEHIND_SHARE = 0.15
 #: Most the first rectangle's wall with the entry on it may differ in length from the final
 #: one's for the entry's place along it to be carried from one to the other [m].
 CARRY_LENGTH = 0.3
+#: A run of constant depth is taken for a wall seen square on only if some beam within a
+#: quarter beam of the wall's normal reads no further than this times its depth.
+SWEEP_EDGE_RATIO = 1.1
+#: The first space is rescaled by the learned odometry scale only when that changes its
+#: length by this fraction or more (Explorer._rescaled_root).
+ROOT_RESCALE_MIN = 0.005
 #: Largest position correction taken from one ring firing against a rectangle [m].
 MAX_POSITION_FIX = 0.4
 #: … and along an axis where two opposite walls confirm it [m]
@@ -515,6 +536,8 @@ class Explorer:
         # registered against the first space's final rectangle.
         self._start = Pose2.identity()
         self._first_sweep: FloatArray | None = None
+        # The travel while the first space was explored, scaled by the gain and raw [m].
+        self._root_travel = [0.0, 0.0]
         self._last_sweep: tuple[FloatArray, Pose2] | None = None
         self._frame_fixed = False
         self._queue: deque[int] = deque()
@@ -768,6 +791,9 @@ class Explorer:
         turn = np.array([[c, -s], [s, c]])
         self._travel += turn @ np.array([delta.x, delta.y])
         self._travel_raw += turn @ raw
+        if not self._frame_fixed:
+            self._root_travel[0] += math.hypot(delta.x, delta.y)
+            self._root_travel[1] += float(np.hypot(*raw))
         self.estimate = self.estimate @ delta
         if self.state.collided:
             self.counters["collisions"] += 1
@@ -1521,9 +1547,13 @@ class Explorer:
         Each run of constant depth in the sweep (three readings or more) is a wall seen
         square on, at its perpendicular range whatever the heading's error; matched by
         bearing to a wall the fit saw, within ``tolerance`` [m] of where the pose puts it, it
-        fixes the distance from that wall. The shift is solved by least squares along the
-        directions the matched walls constrain (a corridor's side walls fix only the cross
-        position). None when no wall matched or the shift exceeds a metre.
+        fixes the distance from that wall. A door jamb's edge also echoes at one depth over
+        several beams, beside the normal of the wall it stands in; the run is taken only if
+        a beam within a quarter beam of that normal reads no further than
+        :data:`SWEEP_EDGE_RATIO` times its depth (the wall itself, not the door). The shift
+        is solved by least squares along the directions the matched walls constrain (a
+        corridor's side walls fix only the cross position). None when no wall matched or
+        the shift exceeds a metre.
         """
         specs = self.sweep
         yaws = np.array([sp.yaw for sp in specs]) + pose.theta
@@ -1532,13 +1562,22 @@ class Explorer:
         rows: list[FloatArray] = []
         rhs: list[float] = []
         centre = np.array([space.x, space.y])
+        half_beam = (self.sonar_model.fov or specs[0].fov) / 2
         for run in constant_depth_runs(ranges):
             bearing = float(np.angle(np.exp(1j * yaws[run]).mean()))
+            depth = float(np.median(ranges[run]))
             dist = float(np.median(ranges[run] + reach[run]))
             for k, wall in enumerate(WALLS):
                 n = normals[k]
-                gap = abs(wrap_angle(bearing - math.atan2(n[1], n[0])))
+                normal = math.atan2(n[1], n[0])
+                gap = abs(wrap_angle(bearing - normal))
                 if not space.supported[k] or gap > 0.3:
+                    continue
+                # A wall square on echoes at its depth for every beam that holds its
+                # normal; beams along the normal that read much further see through a
+                # door, and the run is a jamb's edge beside it.
+                square = np.abs(wrap_angle(yaws - normal)) <= half_beam / 2
+                if not np.any(ranges[square] <= depth * SWEEP_EDGE_RATIO):
                     continue
                 line = space.half(wall) + float(centre @ n)  # the wall: p·n = line
                 off = line - dist - float(pose.xy @ n)
@@ -2259,12 +2298,33 @@ class Explorer:
 
     def _relax(self) -> Iterator[Event]:
         """Make the anchored map agree with itself (:func:`~core.mapper.relax`): move every
-        space, its passages with it, and the robot with the space it is in."""
-        shifts = relax(self.map, self.options.wall_gap)
+        space, its passages with it, and the robot with the space it is in; first, if that
+        makes it agree better, put the learned odometry scale into the first space's length
+        (:meth:`_rescaled_root`)."""
+        shifts, cost = relax_cost(self.map, self.options.wall_gap)
+        best = self._rescaled_root()
+        if best is not None:
+            tried, tried_cost = relax_cost(best[0], self.options.wall_gap, best[1])
+            if tried_cost < cost:
+                shifts = tried
+            else:
+                best = None
         moved = {k: d for k, d in shifts.items() if float(np.hypot(*d)) > 1e-6}
-        if not moved:
+        if not moved and best is None:
             return
         yield self._phase("relax")
+        if best is not None:
+            self.map, _, scale = best
+            root = self.map.spaces[0]
+            self._start = _scaled_about(self._start, root, scale)
+            yield self._room_event(root, final=True)
+            for p in self.map.passages:
+                if p.origin == root.id:
+                    yield self._event("passage_found", {"passage": self._passage_dict(p.id)})
+            if self.current == root.id:
+                before = self.estimate
+                self.estimate = _scaled_about(before, root, scale)
+                yield self._correction_event(before, "first space rescaled")
         for space_id, delta in moved.items():
             space = self.map.space(space_id).moved(delta)
             self.map = self.map.with_space(space)
@@ -2279,6 +2339,50 @@ class Explorer:
             dx, dy = (float(c) for c in moved[self.current])
             self.estimate = Pose2(before.x + dx, before.y + dy, before.theta)
             yield self._correction_event(before, "map relaxed")
+
+    def _rescaled_root(self) -> tuple[HybridMap, dict[int, FloatArray], tuple[float, float]] | None:
+        """The map with the odometry's learned scale put into the first space's length.
+
+        The first space is explored before the scale is learned. Along an axis longer than
+        two sonar ranges no sweep spans it: its length may be what the wheels read, a few
+        per cent long or short, and so may the places of the passages along it and of the
+        start; or the front sonar's readings of its end walls may have measured it, in
+        part or all. The first case is put right by scaling that axis about the space's
+        centre (the map's origin) by the learned gain over the gain it was explored with
+        (the mean over its travel), passages and start with it. :meth:`_relax` keeps that
+        map only where it agrees with itself better than the map as explored: the rooms
+        side by side along a corridor, each measured by sonar, span the corridor's true
+        length.
+
+        Returns the rescaled map, how far the first space's side of each passage of it
+        moved, and the scale along the space's width and height; None without anchors or
+        correction, or when the scale changes the length by less than
+        :data:`ROOT_RESCALE_MIN`.
+        """
+        if not (self.options.anchors and self.options.pose_correction) or not self.map.spaces:
+            return None
+        scaled, raw = self._root_travel
+        k = self._odometry_gain / (scaled / raw if raw > 0 else 1.0)
+        root = self.map.spaces[0]
+        reach = 2 * self.options.max_range
+        scale = (k if root.width > reach else 1.0), (k if root.height > reach else 1.0)
+        if max(abs(scale[0] - 1.0), abs(scale[1] - 1.0)) < ROOT_RESCALE_MIN:
+            return None
+        hybrid = self.map.with_space(
+            replace(root, width=root.width * scale[0], height=root.height * scale[1])
+        )
+        moves: dict[int, FloatArray] = {}
+        for p in hybrid.passages:
+            if root.id not in (p.origin, p.dest):
+                continue
+            there = _scaled_about(Pose2(p.x, p.y, 0.0), root, scale)
+            moves[p.id] = np.array([there.x - p.x, there.y - p.y])
+            if p.origin == root.id:
+                along = scale[0] if p.wall in ("bottom", "top") else scale[1]
+                hybrid = hybrid.with_passage(
+                    replace(p, x=there.x, y=there.y, offset=p.offset * along)
+                )
+        return hybrid, moves, scale
 
     def _navigate(self, goal: int) -> Generator[Event, None, bool]:
         """Go from the current space to space ``goal`` through explored passages."""

@@ -14,6 +14,7 @@ start and moves its origin to the first space's centre when the map is written (
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import Any
@@ -421,7 +422,20 @@ def _extents(
     return cu - hu, cu + hu, cv - hv, cv + hv
 
 
-def relax(hybrid: HybridMap, wall_gap: float) -> dict[int, npt.NDArray[np.float64]]:
+def relax(
+    hybrid: HybridMap,
+    wall_gap: float,
+    root_moves: Mapping[int, npt.NDArray[np.float64]] | None = None,
+) -> dict[int, npt.NDArray[np.float64]]:
+    """The translations of :func:`relax_cost`, without its cost."""
+    return relax_cost(hybrid, wall_gap, root_moves)[0]
+
+
+def relax_cost(
+    hybrid: HybridMap,
+    wall_gap: float,
+    root_moves: Mapping[int, npt.NDArray[np.float64]] | None = None,
+) -> tuple[dict[int, npt.NDArray[np.float64]], float]:
     """Translations that make an anchored map agree with itself, by weighted least squares.
 
     Anchoring places each space through the passage it was entered by, so each space
@@ -436,14 +450,27 @@ def relax(hybrid: HybridMap, wall_gap: float) -> dict[int, npt.NDArray[np.float6
     :data:`RELAX_WALL_SIGMA`); the first space stays where it is (the map's origin), the
     others within :data:`RELAX_PRIOR_SIGMA` of where they are.
 
+    Parameters
+    ----------
+    hybrid : HybridMap
+    wall_gap : float, m
+        The walls' thickness.
+    root_moves : mapping, optional
+        Passage id → (2,) vector [m]: how far the first space's side of that passage moved
+        since the space beyond it was placed (the first space's length was rescaled); the
+        passage then holds the space beyond moved by as much.
+
     Returns
     -------
     dict
         Space id → (2,) translation [m], for every space but the first (which does not move).
+    float
+        The weighted sum of squared residuals at the solution: how far the map, so relaxed,
+        still disagrees with itself.
     """
     spaces = list(hybrid.spaces)
     if len(spaces) < 2:
-        return {}
+        return {}, 0.0
     index = {s.id: k for k, s in enumerate(spaces)}
     root = spaces[0]
     u = np.array([math.cos(root.theta), math.sin(root.theta)])
@@ -471,8 +498,12 @@ def relax(hybrid: HybridMap, wall_gap: float) -> dict[int, npt.NDArray[np.float6
             continue
         origin = hybrid.space(p.origin)
         a, b = index[p.origin], index[p.dest]
-        constrain(a, b, origin.normal(p.wall), 0.0, RELAX_WALL_SIGMA)
-        constrain(a, b, origin.tangent(p.wall), 0.0, RELAX_ALONG_SIGMA)
+        # The first space's side of a passage moved (its length rescaled): the other follows.
+        move = np.zeros(2) if root_moves is None else root_moves.get(p.id, np.zeros(2))
+        sign = 1.0 if p.origin == root.id else -1.0
+        normal, tangent = origin.normal(p.wall), origin.tangent(p.wall)
+        constrain(a, b, normal, sign * float(move @ normal), RELAX_WALL_SIGMA)
+        constrain(a, b, tangent, sign * float(move @ tangent), RELAX_ALONG_SIGMA)
     bounds = [_extents(s, u, v) for s in spaces]
     lo_gap, hi_gap = wall_gap + RELAX_GAP_WINDOW[0], wall_gap + RELAX_GAP_WINDOW[1]
     for a in range(len(spaces)):
@@ -499,5 +530,8 @@ def relax(hybrid: HybridMap, wall_gap: float) -> dict[int, npt.NDArray[np.float6
         weights.append(1.0 / RELAX_PRIOR_SIGMA**2)
     a_mat = np.array(rows)
     w = np.array(weights)
-    t = np.linalg.solve(a_mat.T @ (a_mat * w[:, None]), a_mat.T @ (w * np.array(rhs)))
-    return {s.id: t[2 * (k - 1) : 2 * k].copy() for k, s in enumerate(spaces) if k > 0}
+    b_vec = np.array(rhs)
+    t = np.linalg.solve(a_mat.T @ (a_mat * w[:, None]), a_mat.T @ (w * b_vec))
+    cost = float(w @ (a_mat @ t - b_vec) ** 2)
+    shifts = {s.id: t[2 * (k - 1) : 2 * k].copy() for k, s in enumerate(spaces) if k > 0}
+    return shifts, cost

@@ -542,6 +542,39 @@ def test_a_sweep_puts_back_a_robot_lost_by_most_of_a_metre() -> None:
     assert explorer.estimate.x == 1.6
 
 
+@pytest.mark.parametrize("seed", range(5))
+def test_a_door_jambs_edge_beside_the_start_is_not_taken_for_the_wall(seed: int) -> None:
+    # large_floor's start is 1 m from the end wall of a 12 × 2 m corridor, and that wall
+    # is mostly a 1 m door: the sweep sees through it, and each jamb's edge, 1.12 m off,
+    # echoes at one depth over several beams, 27° off the wall's normal. Taken for the
+    # wall seen square on, it moved the start 0.15 m along the corridor on seeds 1, 3 and
+    # 4, and every room of the map with it.
+    explorer = Explorer.from_plan(builtin_plan("large_floor"), ExploreOptions(seed=seed))
+    ranges, _ = explorer._fire(explorer.sweep, "sweep")
+    corridor = Space(0, 5.0, 0.0, 0.0, 12.0, 2.0)  # the true corridor, in the mapper frame
+    shift = explorer._sweep_shift(corridor, ranges, Pose2.identity(), tolerance=0.5)
+    assert shift is not None  # the side walls, seen square on, fix the cross position
+    assert abs(shift[0]) < 0.02
+    assert abs(shift[1]) < 0.03
+    # The same wall, a plain one, is still taken: the start 0.2 m off along the corridor
+    # in a 12 × 2 m room with no door is put back.
+    room = FloorPlan.from_dict(
+        {
+            "format": "roomgraph.floorplan/1",
+            "name": "a corridor",
+            "rooms": [{"id": "c", "x": 6.0, "y": 1.0, "width": 12.0, "height": 2.0, "theta": 0.0}],
+            "doors": [],
+            "obstacles": [],
+            "start": {"x": 1.0, "y": 1.0, "theta": 0.0},
+        }
+    )
+    explorer = Explorer.from_plan(room, ExploreOptions(seed=seed))
+    ranges, _ = explorer._fire(explorer.sweep, "sweep")
+    shift = explorer._sweep_shift(corridor, ranges, Pose2(0.2, 0.0, 0.0), tolerance=0.5)
+    assert shift is not None
+    assert shift[0] == pytest.approx(-0.2, abs=0.03)
+
+
 def test_an_open_side_wider_than_any_door_is_a_passage_into_the_rest_of_the_space() -> None:
     # An L of two 5 m parts joined by a 3 m opening, and a third room behind a door. A side
     # reading long for more than a door's width, with the wall seen on both sides of it, is
@@ -680,6 +713,39 @@ def test_a_door_jamb_beside_the_corridor_is_not_taken_for_its_end_wall() -> None
     score = score_map(explorer.map_dict(), Truth.from_plan(plan))
     assert score.room_recall == 1.0 and score.door_recall == 1.0 and score.door_precision == 1.0
     assert score.mean_centre_error is not None and score.mean_centre_error < 0.3
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_a_first_corridor_read_long_takes_the_learned_odometry_scale(seed: int) -> None:
+    # large_floor's start corridor, 12 m, is longer than two sonar ranges: explored before
+    # the odometry's scale is learned, its length was the wheels' (2 % long), 12.2 m on
+    # both seeds, and its far doors 0.2 m out, with every room beyond them. Rescaled once
+    # the scale is learned, because the rooms side by side along it then agree better.
+    plan = builtin_plan("large_floor")
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=seed))
+    rooms: dict[int, dict[str, Any]] = {}
+    passages: dict[int, dict[str, Any]] = {}
+    reasons = []
+    while (event := explorer.step()) is not None:
+        if event.kind == "room_fitted":
+            rooms[event.data["space"]] = event.data["room"]
+        elif event.kind == "passage_found":
+            passages[event.data["passage"]["id"]] = event.data["passage"]
+        elif event.kind == "pose_corrected":
+            reasons.append(event.data["reason"])
+    m = explorer.map_dict()
+    score = score_map(m, Truth.from_plan(plan))
+    corridor = next(r for r in score.matched if r.truth_id == "corridor_s1")
+    assert corridor.width_error < 0.06  # measured 0.035 and 0.002 (0.2 on both before)
+    assert score.median_centre_error is not None
+    assert score.median_centre_error < 0.18  # 0.134 and 0.169 (0.203 and 0.223 before)
+    # The stream ends with the map that is written: the corridor and its doors moved.
+    for room in m["rooms"]:
+        for key in ("x", "y", "width", "height"):
+            assert rooms[room["id"]][key] == pytest.approx(room[key], abs=2e-6)
+    for passage in m["passages"]:
+        for key in ("x", "y"):
+            assert passages[passage["id"]][key] == pytest.approx(passage[key], abs=2e-6)
 
 
 def test_the_relaxed_map_is_what_the_event_stream_ends_with() -> None:

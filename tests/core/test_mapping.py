@@ -24,7 +24,15 @@ from core.explorer import (
     _line_behind,
 )
 from core.geometry import Pose2
-from core.mapper import HybridMap, Passage, Space, anchor_delta, place_passage, relax
+from core.mapper import (
+    HybridMap,
+    Passage,
+    Space,
+    anchor_delta,
+    place_passage,
+    relax,
+    relax_cost,
+)
 
 
 def test_an_opening_is_found_where_the_wall_reads_long() -> None:
@@ -291,6 +299,56 @@ def test_a_map_that_agrees_with_itself_does_not_move() -> None:
     # Walls farther apart than a wall's thickness (0.1 m, +0.5 m at most) are not shared.
     assert all(float(np.hypot(*d)) < 1e-9 for d in relax(hybrid, wall_gap=-0.6).values())
     assert relax(HybridMap((hybrid.space(0),), ()), wall_gap=0.1) == {}
+
+
+def _offices_along(stretch: float) -> HybridMap:
+    """A corridor and three 3.9 m offices above it, 0.1 m apart, each entered by a door at
+    its middle; the corridor's length and the doors' places along it read ``stretch`` times
+    their true values (wheels that read long), the offices measured by sonar."""
+    corridor = Space(0, 0.0, 0.0, 0.0, 12.0 * stretch, 2.0)
+    spaces, passages = [corridor], []
+    for k, u in enumerate((-4.0, 0.0, 4.0), start=1):
+        spaces.append(Space(k, u * stretch, 3.1, 0.0, 3.9, 4.0))
+        door = place_passage(corridor, k - 1, "top", u * stretch, 0.9, True)
+        passages.append(Passage(k - 1, 0, k, "top", u * stretch, 0.9, door.x, door.y))
+    return HybridMap(tuple(spaces), tuple(passages))
+
+
+def _rescaled(hybrid: HybridMap, k: float) -> tuple[HybridMap, dict[int, np.ndarray]]:
+    """The corridor's length and its doors' places scaled by ``k`` about its centre, and how
+    far each door moved."""
+    root = hybrid.space(0)
+    scaled = hybrid.with_space(replace(root, width=root.width * k))
+    moves = {}
+    for p in hybrid.passages:
+        moves[p.id] = np.array([p.x * (k - 1.0), 0.0])
+        scaled = scaled.with_passage(replace(p, x=p.x * k, offset=p.offset * k))
+    return scaled, moves
+
+
+def test_a_first_space_read_long_is_put_right_where_the_rooms_along_it_agree() -> None:
+    # Explored before the odometry's scale was learned, the corridor came out 2 % long, and
+    # the doors along it too: the offices behind them, each measured by sonar, leave 0.18 m
+    # between each other instead of a wall's 0.1 m.
+    long = _offices_along(1.02)
+    shifts, cost = relax_cost(long, wall_gap=0.1)
+    # Scaled by the learned scale (0.98 / 1.00), the doors move and each office with its
+    # door: the map agrees with itself, and every office is back where it truly is.
+    scaled, moves = _rescaled(long, 1 / 1.02)
+    fixed, fixed_cost = relax_cost(scaled, wall_gap=0.1, root_moves=moves)
+    assert fixed_cost < 0.01 * cost
+    for k, u in ((1, -4.0), (2, 0.0), (3, 4.0)):
+        at = scaled.space(k).moved(fixed[k])
+        assert at.x == pytest.approx(u, abs=0.01)
+    assert scaled.space(0).width == pytest.approx(12.0)
+    # Without the moves, the rescaled corridor's doors and the offices disagree instead.
+    assert relax_cost(scaled, wall_gap=0.1)[1] > fixed_cost
+    # A corridor whose length the sonar measured (it came out right) is not rescaled by a
+    # scale the odometry learned later: the map as explored agrees with itself better.
+    right = _offices_along(1.0)
+    wrong, wrong_moves = _rescaled(right, 1 / 1.02)
+    assert relax_cost(right, wall_gap=0.1)[1] < relax_cost(wrong, 0.1, wrong_moves)[1]
+    assert set(shifts) == {1, 2, 3}
 
 
 def test_the_wall_facing_a_door_is_the_one_turned_toward_it() -> None:
