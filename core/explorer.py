@@ -32,7 +32,9 @@ where it is longer than the sonar reaches, its length may be the wheels' reading
 rescaled by the learned scale if the map then agrees with itself better
 (:meth:`Explorer._rescaled_root`). A sweep's run of readings at one depth is taken for a
 wall seen square on only if the beams along that wall's normal do not see through it: a door
-jamb's edge echoes at one depth too (:meth:`Explorer._sweep_shift`).
+jamb's edge echoes at one depth too (:meth:`Explorer._sweep_shift`). The first sweep, at the
+start, reads the range to the edges of the first space's doors as well: a start facing a door
+sees no wall there, only the jambs (:meth:`Explorer._register_start`).
 
 What the robot knows and what the simulator knows are kept apart: the mapper sees only
 odometry and sonar ranges; the true pose (``world``) is used to simulate them, to keep the
@@ -49,7 +51,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Generator, Iterator
+from collections.abc import Generator, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, NamedTuple
 
@@ -181,6 +183,9 @@ BEHIND_SHARE = 0.15
 #: Most the first rectangle's wall with the entry on it may differ in length from the final
 #: one's for the entry's place along it to be carried from one to the other [m].
 CARRY_LENGTH = 0.3
+#: A run of constant depth no wall takes is a door jamb's edge read this close to its
+#: range [m] (Explorer._sweep_shift).
+EDGE_RANGE_TOLERANCE = 0.1
 #: A run of constant depth is taken for a wall seen square on only if some beam within a
 #: quarter beam of the wall's normal reads no further than this times its depth.
 SWEEP_EDGE_RATIO = 1.1
@@ -1408,7 +1413,7 @@ class Explorer:
         if space_id == 0 and not self._frame_fixed:
             self._frame = space.pose
             self._from_mapper = self._frame.inverse()
-            self._start = self._register_start(space)
+            self._start = self._register_start(space, found)
             self._frame_fixed = True
         self.map = self.map.with_space(space)
         yield self._room_event(space, final=True)
@@ -1524,23 +1529,36 @@ class Explorer:
             return space
         return replace(space, supported=(supported[0], supported[1], supported[2], supported[3]))
 
-    def _register_start(self, space: Space) -> Pose2:
+    def _register_start(self, space: Space, doors: list[tuple[str, float, float]]) -> Pose2:
         """Where the first sweep, taken at the start, puts the start against ``space``.
 
         Drift while the first space is explored moves its rectangle against the start; the
         sweep fired at the start, before any motion, tells where the start really was (see
-        :meth:`_sweep_shift`); it is never moved more than a metre.
+        :meth:`_sweep_shift`); it is never moved more than a metre. Besides the walls it saw
+        square on, it reads the range to the jambs' edges of ``doors`` (wall, offset, width
+        on ``space``), which place a start facing a door along that wall's normal.
         """
         ranges = self._first_sweep
         if ranges is None or not self.options.pose_correction:
             return Pose2.identity()
-        shift = self._sweep_shift(space, ranges, Pose2.identity(), tolerance=0.5)
+        # The door jambs' edges: a start facing a door sees the edges, not the wall.
+        edges = [
+            space.wall_point(wall, offset + side * width / 2)
+            for wall, offset, width in doors
+            for side in (-1.0, 1.0)
+        ]
+        shift = self._sweep_shift(space, ranges, Pose2.identity(), tolerance=0.5, edges=edges)
         if shift is None:
             return Pose2.identity()
         return Pose2(float(shift[0]), float(shift[1]), 0.0)
 
     def _sweep_shift(
-        self, space: Space, ranges: FloatArray, pose: Pose2, tolerance: float
+        self,
+        space: Space,
+        ranges: FloatArray,
+        pose: Pose2,
+        tolerance: float,
+        edges: Sequence[FloatArray] = (),
     ) -> FloatArray | None:
         """How far the sweep ``ranges``, fired at ``pose``, says ``pose`` is off in ``space``.
 
@@ -1550,7 +1568,10 @@ class Explorer:
         fixes the distance from that wall. A door jamb's edge also echoes at one depth over
         several beams, beside the normal of the wall it stands in; the run is taken only if
         a beam within a quarter beam of that normal reads no further than
-        :data:`SWEEP_EDGE_RATIO` times its depth (the wall itself, not the door). The shift
+        :data:`SWEEP_EDGE_RATIO` times its depth (the wall itself, not the door). A run no
+        wall takes is a jamb's edge among ``edges`` (points) when it is seen within half a
+        beam of the edge's bearing and within :data:`EDGE_RANGE_TOLERANCE` of its range: it
+        fixes the distance to the edge. The shift
         is solved by least squares along the directions the matched walls constrain (a
         corridor's side walls fix only the cross position). None when no wall matched or
         the shift exceeds a metre.
@@ -1567,6 +1588,7 @@ class Explorer:
             bearing = float(np.angle(np.exp(1j * yaws[run]).mean()))
             depth = float(np.median(ranges[run]))
             dist = float(np.median(ranges[run] + reach[run]))
+            walls_seen = 0
             for k, wall in enumerate(WALLS):
                 n = normals[k]
                 normal = math.atan2(n[1], n[0])
@@ -1585,6 +1607,19 @@ class Explorer:
                     continue  # another wall along that bearing (through a door)
                 rows.append(n)
                 rhs.append(off)
+                walls_seen += 1
+            if walls_seen:
+                continue
+            # Not a wall: the edge of a jamb, if one is where the pose puts it.
+            for edge in edges:
+                to_edge = np.asarray(edge, dtype=np.float64) - pose.xy
+                far = float(np.hypot(*to_edge))
+                toward = math.atan2(to_edge[1], to_edge[0])
+                if abs(wrap_angle(bearing - toward)) > half_beam:
+                    continue
+                if abs(far - dist) <= EDGE_RANGE_TOLERANCE:
+                    rows.append(to_edge / far)
+                    rhs.append(far - dist)
         if not rows:
             return None
         a = np.array(rows)

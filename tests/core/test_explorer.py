@@ -556,6 +556,19 @@ def test_a_door_jambs_edge_beside_the_start_is_not_taken_for_the_wall(seed: int)
     assert shift is not None  # the side walls, seen square on, fix the cross position
     assert abs(shift[0]) < 0.02
     assert abs(shift[1]) < 0.03
+    # The jambs' edges, 0.5 m either side of the door's middle, are points the sweep reads
+    # the range to: with the door known, they place the start along the corridor, which
+    # the side walls cannot (the start's place against the first space, and so the whole
+    # map's: large_floor's rooms were all 0.02-0.08 m east of the truth before).
+    door = [("left", 0.0, 1.0)]
+    edges = [corridor.wall_point("left", side * 0.5) for side in (-1.0, 1.0)]
+    off = explorer._sweep_shift(corridor, ranges, Pose2(0.1, 0.0, 0.0), 0.5, edges=edges)
+    assert off is not None
+    assert off[0] == pytest.approx(-0.1, abs=0.02)
+    explorer._first_sweep = ranges  # fired at the start, as the exploration's first sweep
+    moved = corridor.moved(np.array([0.1, 0.0]))  # the first space fitted 0.1 m east
+    assert explorer._register_start(moved, door).x == pytest.approx(0.1, abs=0.02)
+    assert explorer._register_start(moved, []).x == 0.0  # without the door, nothing
     # The same wall, a plain one, is still taken: the start 0.2 m off along the corridor
     # in a 12 × 2 m room with no door is put back.
     room = FloorPlan.from_dict(
