@@ -1571,10 +1571,9 @@ class Explorer:
         :data:`SWEEP_EDGE_RATIO` times its depth (the wall itself, not the door). A run no
         wall takes is a jamb's edge among ``edges`` (points) when it is seen within half a
         beam of the edge's bearing and within :data:`EDGE_RANGE_TOLERANCE` of its range: it
-        fixes the distance to the edge. The shift
-        is solved by least squares along the directions the matched walls constrain (a
-        corridor's side walls fix only the cross position). None when no wall matched or
-        the shift exceeds a metre.
+        fixes the distance to the edge. The shift is solved by least squares along the
+        directions the matched walls and edges constrain (a corridor's side walls fix only
+        the cross position). None when nothing matched or the shift exceeds a metre.
         """
         specs = self.sweep
         yaws = np.array([sp.yaw for sp in specs]) + pose.theta
