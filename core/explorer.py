@@ -192,6 +192,9 @@ SWEEP_EDGE_RATIO = 1.1
 #: The first space is rescaled by the learned odometry scale only when that changes its
 #: length by this fraction or more (Explorer._rescaled_root).
 ROOT_RESCALE_MIN = 0.005
+#: A straight leg's heading fix is taken only within what odometry can have turned since
+#: the heading was last fixed: a base [rad], per metre driven [rad/m], per radian turned.
+LEG_GATE = (math.radians(3.0), math.radians(0.6), 0.03)
 #: Largest position correction taken from one ring firing against a rectangle [m].
 MAX_POSITION_FIX = 0.4
 #: … and along an axis where two opposite walls confirm it [m]
@@ -543,6 +546,8 @@ class Explorer:
         self._first_sweep: FloatArray | None = None
         # The travel while the first space was explored, scaled by the gain and raw [m].
         self._root_travel = [0.0, 0.0]
+        # Distance driven [m] and turned [rad] since the heading was last fixed.
+        self._since_heading_fix = [0.0, 0.0]
         self._last_sweep: tuple[FloatArray, Pose2] | None = None
         self._frame_fixed = False
         self._queue: deque[int] = deque()
@@ -796,6 +801,8 @@ class Explorer:
         turn = np.array([[c, -s], [s, c]])
         self._travel += turn @ np.array([delta.x, delta.y])
         self._travel_raw += turn @ raw
+        self._since_heading_fix[0] += float(np.hypot(*raw))
+        self._since_heading_fix[1] += abs(delta.theta)
         if not self._frame_fixed:
             self._root_travel[0] += math.hypot(delta.x, delta.y)
             self._root_travel[1] += float(np.hypot(*raw))
@@ -916,7 +923,9 @@ class Explorer:
         The left and right sonars read the walls the leg runs along; a heading error makes
         their ranges drift against what the rectangle expects (as in wall following). Only
         walls the fit saw, beams within 10° of their normal, and readings within 0.25 m of
-        the expected range count.
+        the expected range count. A wall slanted against the rectangle drifts too: the fix
+        is taken only within what odometry can have turned the heading since it was last
+        fixed (:data:`LEG_GATE`).
         """
         heading = self.estimate.theta
         rel = wrap_angle(heading - space.theta)
@@ -954,6 +963,10 @@ class Explorer:
             if delta is not None:
                 estimates.append(delta)
         if not estimates:
+            return None
+        driven, turned = self._since_heading_fix
+        gate = LEG_GATE[0] + LEG_GATE[1] * driven + LEG_GATE[2] * turned
+        if abs(float(np.mean(estimates))) > gate:
             return None
         before = self.estimate
         self.estimate = Pose2(before.x, before.y, before.theta + float(np.mean(estimates)))
@@ -1208,6 +1221,8 @@ class Explorer:
 
     def _correction_event(self, before: Pose2, reason: str) -> Event:
         self.counters["corrections"] += 1
+        if before.theta != self.estimate.theta:
+            self._since_heading_fix = [0.0, 0.0]
         to_world = self._world_from_mapper()
         true = self.state.true
         event = self._event(

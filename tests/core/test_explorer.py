@@ -588,6 +588,54 @@ def test_a_door_jambs_edge_beside_the_start_is_not_taken_for_the_wall(seed: int)
     assert shift[0] == pytest.approx(-0.2, abs=0.03)
 
 
+def _leg_beside_a_wall(explorer: Explorer, room: Space, slope: float) -> list[Any]:
+    """Ring readings of a 2 m leg along ``room``'s bottom wall, ending at the estimate, whose
+    right range drifts by ``slope`` per metre driven; the rest read nothing."""
+    spec = explorer.ring[4]  # the right sonar
+    along = spec.x * np.cos(spec.yaw) + spec.y * np.sin(spec.yaw)
+    end, step = explorer.estimate.xy, np.array([1.0, 0.0])
+    samples = []
+    for k in range(1, 9):
+        driven = 0.25 * k
+        _, inside = room.along("bottom", end - step * (2.0 - driven))
+        ranges = np.full(len(explorer.ring), np.inf)
+        ranges[4] = inside - along + slope * driven
+        samples.append((driven, ranges))
+    return samples
+
+
+def test_a_legs_heading_fix_is_no_larger_than_odometry_can_have_turned() -> None:
+    # office_b seed 0: just after a fix, one leg along a corridor wall the rectangle placed
+    # slanted read as a 12.6° heading error; the heading went from 5° to 18° off, and every
+    # try at a door in that corridor missed after it (its eight offices never entered).
+    plan = FloorPlan.from_dict(
+        {
+            "format": "roomgraph.floorplan/1",
+            "name": "one room",
+            "rooms": [{"id": "r", "x": 3.0, "y": 2.0, "width": 6.0, "height": 4.0, "theta": 0.0}],
+            "doors": [],
+            "obstacles": [],
+            "start": {"x": 2.0, "y": 1.5, "theta": 0.0},
+        }
+    )
+    room = Space(0, 1.0, 0.5, 0.0, 6.0, 4.0)  # in the mapper frame
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=0))
+    explorer.estimate = Pose2(1.0, -1.0, 0.0)  # 0.5 m above the bottom wall, along it
+    tilted = _leg_beside_a_wall(explorer, room, np.tan(np.radians(10.0)))
+    explorer._since_heading_fix = [1.0, 0.0]
+    assert explorer._heading_from_leg(room, tilted) is None
+    assert explorer.estimate.theta == 0.0
+    # A 2° drift right after a fix is taken; so is the 10° one after 15 m of odometry.
+    small = _leg_beside_a_wall(explorer, room, np.tan(np.radians(2.0)))
+    assert explorer._heading_from_leg(room, small) is not None
+    assert np.degrees(explorer.estimate.theta) == pytest.approx(2.0, abs=0.2)
+    assert explorer._since_heading_fix == [0.0, 0.0]  # the fix starts the count again
+    explorer.estimate = Pose2(1.0, -1.0, 0.0)
+    explorer._since_heading_fix = [15.0, 0.0]
+    assert explorer._heading_from_leg(room, tilted) is not None
+    assert np.degrees(explorer.estimate.theta) == pytest.approx(10.0, abs=0.5)
+
+
 def test_an_open_side_wider_than_any_door_is_a_passage_into_the_rest_of_the_space() -> None:
     # An L of two 5 m parts joined by a 3 m opening, and a third room behind a door. A side
     # reading long for more than a door's width, with the wall seen on both sides of it, is
