@@ -964,12 +964,12 @@ class Explorer:
                 estimates.append(delta)
         if not estimates:
             return None
+        turn = float(np.mean(estimates))
         driven, turned = self._since_heading_fix
-        gate = LEG_GATE[0] + LEG_GATE[1] * driven + LEG_GATE[2] * turned
-        if abs(float(np.mean(estimates))) > gate:
+        if abs(turn) > LEG_GATE[0] + LEG_GATE[1] * driven + LEG_GATE[2] * turned:
             return None
         before = self.estimate
-        self.estimate = Pose2(before.x, before.y, before.theta + float(np.mean(estimates)))
+        self.estimate = Pose2(before.x, before.y, before.theta + turn)
         return self._correction_event(before, "heading from leg")
 
     def _go_to(
@@ -1221,7 +1221,7 @@ class Explorer:
 
     def _correction_event(self, before: Pose2, reason: str) -> Event:
         self.counters["corrections"] += 1
-        if before.theta != self.estimate.theta:
+        if before.theta != self.estimate.theta:  # every heading fix restarts the leg gate's count
             self._since_heading_fix = [0.0, 0.0]
         to_world = self._world_from_mapper()
         true = self.state.true
