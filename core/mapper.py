@@ -422,13 +422,9 @@ def _extents(
     return cu - hu, cu + hu, cv - hv, cv + hv
 
 
-def relax(
-    hybrid: HybridMap,
-    wall_gap: float,
-    root_moves: Mapping[int, npt.NDArray[np.float64]] | None = None,
-) -> dict[int, npt.NDArray[np.float64]]:
+def relax(hybrid: HybridMap, wall_gap: float) -> dict[int, npt.NDArray[np.float64]]:
     """The translations of :func:`relax_cost`, without its cost."""
-    return relax_cost(hybrid, wall_gap, root_moves)[0]
+    return relax_cost(hybrid, wall_gap)[0]
 
 
 def relax_cost(

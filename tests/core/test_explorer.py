@@ -500,11 +500,10 @@ def test_a_scan_position_past_an_unseen_side_is_not_reached_through_a_door() -> 
     assert target is not None and target[0] == pytest.approx(3.0)
 
 
-def test_a_sweep_puts_back_a_robot_lost_by_most_of_a_metre() -> None:
-    # After every try at a door failed, the robot sweeps: the walls it sees square on give
-    # its heading against the space's axes, then, matched to its rectangle, its position. A
-    # 6 × 4 m room, the robot really at the start (the mapper frame's origin) but believing
-    # itself 0.6 m east, 0.5 m south and 3° off.
+def _one_room() -> tuple[Explorer, Space]:
+    """An explorer (seed 0) at the start of a 6 × 4 m room with no door, and the room's
+    rectangle in the mapper frame (whose origin is the start, 2 m in from the west wall and
+    1.5 m up from the south one)."""
     plan = FloorPlan.from_dict(
         {
             "format": "roomgraph.floorplan/1",
@@ -515,8 +514,15 @@ def test_a_sweep_puts_back_a_robot_lost_by_most_of_a_metre() -> None:
             "start": {"x": 2.0, "y": 1.5, "theta": 0.0},
         }
     )
-    room = Space(0, 1.0, 0.5, 0.0, 6.0, 4.0)  # in the mapper frame
-    explorer = Explorer.from_plan(plan, ExploreOptions(seed=0))
+    return Explorer.from_plan(plan, ExploreOptions(seed=0)), Space(0, 1.0, 0.5, 0.0, 6.0, 4.0)
+
+
+def test_a_sweep_puts_back_a_robot_lost_by_most_of_a_metre() -> None:
+    # After every try at a door failed, the robot sweeps: the walls it sees square on give
+    # its heading against the space's axes, then, matched to its rectangle, its position. A
+    # 6 × 4 m room, the robot really at the start (the mapper frame's origin) but believing
+    # itself 0.6 m east, 0.5 m south and 3° off.
+    explorer, room = _one_room()
     explorer.estimate = Pose2(0.6, -0.5, np.radians(3.0))
     assert _run_generator(explorer._relocalise(room)) is True
     assert np.hypot(explorer.estimate.x, explorer.estimate.y) < 0.06
@@ -608,18 +614,7 @@ def test_a_legs_heading_fix_is_no_larger_than_odometry_can_have_turned() -> None
     # office_b seed 0: just after a fix, one leg along a corridor wall the rectangle placed
     # slanted read as a 12.6° heading error; the heading went from 5° to 18° off, and every
     # try at a door in that corridor missed after it (its eight offices never entered).
-    plan = FloorPlan.from_dict(
-        {
-            "format": "roomgraph.floorplan/1",
-            "name": "one room",
-            "rooms": [{"id": "r", "x": 3.0, "y": 2.0, "width": 6.0, "height": 4.0, "theta": 0.0}],
-            "doors": [],
-            "obstacles": [],
-            "start": {"x": 2.0, "y": 1.5, "theta": 0.0},
-        }
-    )
-    room = Space(0, 1.0, 0.5, 0.0, 6.0, 4.0)  # in the mapper frame
-    explorer = Explorer.from_plan(plan, ExploreOptions(seed=0))
+    explorer, room = _one_room()
     explorer.estimate = Pose2(1.0, -1.0, 0.0)  # 0.5 m above the bottom wall, along it
     tilted = _leg_beside_a_wall(explorer, room, np.tan(np.radians(10.0)))
     explorer._since_heading_fix = [1.0, 0.0]
