@@ -195,6 +195,9 @@ ROOT_RESCALE_MIN = 0.005
 #: A straight leg's heading fix is taken only within what odometry can have turned since
 #: the heading was last fixed: a base [rad], per metre driven [rad/m], per radian turned.
 LEG_GATE = (math.radians(3.0), math.radians(0.6), 0.03)
+#: Share of each wall of a space its wall loop drives along before the loop ends: a loop
+#: that started mid-wall (its first rectangle too short) drives that wall again to its corner.
+LOOP_FOLLOWED = 0.9
 #: Largest position correction taken from one ring firing against a rectangle [m].
 MAX_POSITION_FIX = 0.4
 #: … and along an axis where two opposite walls confirm it [m]
@@ -1322,10 +1325,12 @@ class Explorer:
         space = self._open_sides(self._fit(points, space_id, near=near, band=wide, span_deg=span))
         if space is not None and parallel is not None and self.options.pose_correction:
             # The sweep was taken from one spot: a rectangle turned off the shared axes is
-            # the robot's heading error, seen at once. Turn the sweep and the heading back.
+            # the robot's heading error, seen at once. Turn the sweep and the heading back;
+            # the refit, like the first fit, marks the sides the sweep looked through.
             fixed = yield from self._square_up(space, parallel, points)
             if fixed:
-                space = self._fit(points, space_id, near=parallel, band=wide) or space
+                refit = self._fit(points, space_id, near=parallel, band=wide)
+                space = self._open_sides(refit) or space
         for _ in range(6):
             if space is not None:
                 break
@@ -1349,7 +1354,11 @@ class Explorer:
                 continue
             yield from self._go_to(target, space)
             yield from self._sweep(scans)
-            space = self._fit(points + scans, space_id, near=reference, band=wide) or space
+            # In a space entered by a door, each refit keeps a side this sweep looked
+            # through marked as not seen: the next scan position is pushed past it, not
+            # kept in a box closed on the wall beside the door and the far jamb's edge.
+            refit = self._fit(points + scans, space_id, near=reference, band=wide)
+            space = (self._open_sides(refit) if entry is not None else refit) or space
             yield self._room_event(space, final=False)
 
         yield self._phase("follow_walls")
@@ -1811,7 +1820,7 @@ class Explorer:
             openings.extend(found)
             if k >= 3:
                 space = self._fit(points, space_id, near=reference, span_deg=span_deg) or space
-                if all(self._followed(space, w, track) >= 0.6 for w in sides):
+                if all(self._followed(space, w, track) >= LOOP_FOLLOWED for w in sides):
                     break
                 if not space.contains(self.estimate.xy, margin=-0.3):
                     break  # the loop strayed out of the space: no more sides from here
@@ -1967,8 +1976,13 @@ class Explorer:
                 break  # out of the space (through a door)
             if self._in_other_space(space.id):
                 if out_of_others:
-                    # Out of an open end into a space already mapped: back to the end.
-                    yield from self._drive(-(OTHER_SPACE_DEPTH + 0.3), sense=False)
+                    # Out of an open end into a space already mapped, or out of a door
+                    # flush with the corner ahead: back to the end, and back onto the next
+                    # wall's follow line, where the next side starts (not in the door).
+                    retreat = max(
+                        OTHER_SPACE_DEPTH + 0.3, d - self._distance_to_wall(space, next_name)
+                    )
+                    yield from self._drive(-retreat, sense=False)
                     break
             else:
                 out_of_others = True
