@@ -195,8 +195,9 @@ ROOT_RESCALE_MIN = 0.005
 #: A straight leg's heading fix is taken only within what odometry can have turned since
 #: the heading was last fixed: a base [rad], per metre driven [rad/m], per radian turned.
 LEG_GATE = (math.radians(3.0), math.radians(0.6), 0.03)
-#: Share of each wall of a space its wall loop drives along before the loop ends: a loop
-#: that started mid-wall (its first rectangle too short) drives that wall again to its corner.
+#: Share of each wall of a space entered by a door that its wall loop drives along before
+#: the loop ends (0.6 in the first space): a loop that started mid-wall (its first rectangle
+#: too short) drives that wall again to its corner.
 LOOP_FOLLOWED = 0.9
 #: Largest position correction taken from one ring firing against a rectangle [m].
 MAX_POSITION_FIX = 0.4
@@ -1820,7 +1821,10 @@ class Explorer:
             openings.extend(found)
             if k >= 3:
                 space = self._fit(points, space_id, near=reference, span_deg=span_deg) or space
-                if all(self._followed(space, w, track) >= LOOP_FOLLOWED for w in sides):
+                # Not in the first space: explored before any scale is learned, its extra
+                # sides read its walls again from a pose less sure than on the first loop.
+                need = LOOP_FOLLOWED if space_id > 0 else 0.6
+                if all(self._followed(space, w, track) >= need for w in sides):
                     break
                 if not space.contains(self.estimate.xy, margin=-0.3):
                     break  # the loop strayed out of the space: no more sides from here
