@@ -195,10 +195,10 @@ ROOT_RESCALE_MIN = 0.005
 #: A straight leg's heading fix is taken only within what odometry can have turned since
 #: the heading was last fixed: a base [rad], per metre driven [rad/m], per radian turned.
 LEG_GATE = (math.radians(3.0), math.radians(0.6), 0.03)
-#: Share of each wall of a space entered by a door that its wall loop drives along before
-#: the loop ends (0.6 in the first space): a loop that started mid-wall (its first rectangle
-#: too short) drives that wall again to its corner.
-LOOP_FOLLOWED = 0.9
+#: Share of each wall a space's wall loop drives along before the loop ends: in the first
+#: space, and in a space entered by a door, where a loop that started mid-wall (its first
+#: rectangle too short) drives that wall again to its corner.
+LOOP_FOLLOWED = (0.6, 0.9)
 #: Largest position correction taken from one ring firing against a rectangle [m].
 MAX_POSITION_FIX = 0.4
 #: … and along an axis where two opposite walls confirm it [m]
@@ -1823,7 +1823,7 @@ class Explorer:
                 space = self._fit(points, space_id, near=reference, span_deg=span_deg) or space
                 # Not in the first space: explored before any scale is learned, its extra
                 # sides read its walls again from a pose less sure than on the first loop.
-                need = LOOP_FOLLOWED if space_id > 0 else 0.6
+                need = LOOP_FOLLOWED[0 if space_id == 0 else 1]
                 if all(self._followed(space, w, track) >= need for w in sides):
                     break
                 if not space.contains(self.estimate.xy, margin=-0.3):
