@@ -504,20 +504,28 @@ def test_a_scan_position_past_an_unseen_side_is_not_reached_through_a_door() -> 
     assert target is not None and target[0] == pytest.approx(3.0)
 
 
+def _box_plan(width: float, height: float, start: tuple[float, float]) -> FloorPlan:
+    """One closed ``width`` × ``height`` m room, its south-west corner at the origin, the
+    robot at ``start`` facing east."""
+    return FloorPlan.from_dict(
+        {
+            "format": "roomgraph.floorplan/1",
+            "name": "one room",
+            "rooms": [
+                {"id": "r", "x": width / 2, "y": height / 2, "width": width, "height": height}
+            ],
+            "doors": [],
+            "obstacles": [],
+            "start": {"x": start[0], "y": start[1], "theta": 0.0},
+        }
+    )
+
+
 def _one_room() -> tuple[Explorer, Space]:
     """An explorer (seed 0) at the start of a 6 × 4 m room with no door, and the room's
     rectangle in the mapper frame (whose origin is the start, 2 m in from the west wall and
     1.5 m up from the south one)."""
-    plan = FloorPlan.from_dict(
-        {
-            "format": "roomgraph.floorplan/1",
-            "name": "one room",
-            "rooms": [{"id": "r", "x": 3.0, "y": 2.0, "width": 6.0, "height": 4.0, "theta": 0.0}],
-            "doors": [],
-            "obstacles": [],
-            "start": {"x": 2.0, "y": 1.5, "theta": 0.0},
-        }
-    )
+    plan = _box_plan(6.0, 4.0, (2.0, 1.5))
     return Explorer.from_plan(plan, ExploreOptions(seed=0)), Space(0, 1.0, 0.5, 0.0, 6.0, 4.0)
 
 
@@ -581,16 +589,7 @@ def test_a_door_jambs_edge_beside_the_start_is_not_taken_for_the_wall(seed: int)
     assert explorer._register_start(moved, []).x == 0.0  # without the door, nothing
     # The same wall, a plain one, is still taken: the start 0.2 m off along the corridor
     # in a 12 × 2 m room with no door is put back.
-    room = FloorPlan.from_dict(
-        {
-            "format": "roomgraph.floorplan/1",
-            "name": "a corridor",
-            "rooms": [{"id": "c", "x": 6.0, "y": 1.0, "width": 12.0, "height": 2.0, "theta": 0.0}],
-            "doors": [],
-            "obstacles": [],
-            "start": {"x": 1.0, "y": 1.0, "theta": 0.0},
-        }
-    )
+    room = _box_plan(12.0, 2.0, (1.0, 1.0))
     explorer = Explorer.from_plan(room, ExploreOptions(seed=seed))
     ranges, _ = explorer._fire(explorer.sweep, "sweep")
     shift = explorer._sweep_shift(corridor, ranges, Pose2(0.2, 0.0, 0.0), tolerance=0.5)
