@@ -3,11 +3,16 @@
 The explorer is a sequence of these, stepped one at a time. Each carries a sequence number
 (0, 1, 2, … within one exploration), a kind and a JSON-ready payload (SI units, map or world
 frame as named in the payload; never NaN or infinity, "no echo" is ``None``).
+
+A payload may be given as a function that builds it: the explorer fires its sonars thousands
+of times per floor, and a run that only wants the map need not turn every firing into
+JSON-ready lists. The function runs on the first read of :attr:`Event.data`, once; it must
+capture what it reports when the event is made.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
 from typing import Any, Literal
 
 EventKind = Literal[
@@ -31,13 +36,45 @@ EVENT_KINDS: tuple[EventKind, ...] = (
 )
 
 
-@dataclass(frozen=True)
 class Event:
-    """One step of the exploration."""
+    """One step of the exploration: a sequence number, a kind and a JSON-ready payload.
 
-    seq: int
-    kind: EventKind
-    data: dict[str, Any]
+    Parameters
+    ----------
+    seq : int
+    kind : EventKind
+    data : dict, or a function of no arguments returning it (built on first read)
+    """
+
+    __slots__ = ("_data", "kind", "seq")
+
+    def __init__(
+        self, seq: int, kind: EventKind, data: dict[str, Any] | Callable[[], dict[str, Any]]
+    ) -> None:
+        self.seq = seq
+        self.kind = kind
+        self._data = data
+
+    @property
+    def data(self) -> dict[str, Any]:
+        """The payload (built now if it was given as a function)."""
+        data = self._data
+        if not isinstance(data, dict):
+            data = self._data = data()
+        return data
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Event):
+            return NotImplemented
+        return (self.seq, self.kind, self.data) == (other.seq, other.kind, other.data)
+
+    __hash__ = None  # type: ignore[assignment]  # a payload is a dict: unhashable, as before
+
+    def __repr__(self) -> str:
+        return f"Event(seq={self.seq!r}, kind={self.kind!r}, data={self.data!r})"
+
+    def __reduce__(self) -> tuple[type[Event], tuple[int, EventKind, dict[str, Any]]]:
+        return (Event, (self.seq, self.kind, self.data))
 
     def to_dict(self) -> dict[str, Any]:
         """``{"seq": …, "kind": …, "data": {…}}``, ready for JSON."""

@@ -49,9 +49,10 @@ mapper believes in ``map``.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
-from collections.abc import Generator, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, NamedTuple
 
@@ -473,6 +474,19 @@ def _swept_clear(a: FloatArray, b: FloatArray, segments: FloatArray, radius: flo
     return True
 
 
+@functools.lru_cache(maxsize=16)
+def _mounts(sonars: tuple[SonarSpec, ...]) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The ring's mount x, y [m] and yaws [rad], as arrays (computed once per ring)."""
+    x, y, yaw = (
+        np.array([s.x for s in sonars]),
+        np.array([s.y for s in sonars]),
+        np.array([s.yaw for s in sonars]),
+    )
+    for a in (x, y, yaw):
+        a.flags.writeable = False  # shared by every firing of the ring
+    return x, y, yaw
+
+
 def _pose_tuple(p: Pose2) -> tuple[float, float, float]:
     return (p.x, p.y, p.theta)
 
@@ -719,20 +733,21 @@ class Explorer:
 
     # ---- events -----------------------------------------------------------------------------
 
-    def _event(self, kind: EventKind, data: dict[str, Any]) -> Event:
+    def _event(self, kind: EventKind, data: dict[str, Any] | Callable[[], dict[str, Any]]) -> Event:
         event = Event(self.seq, kind, data)
         self.seq += 1
         return event
 
     def _pose_event(self) -> Event:
+        state, frame, estimate, space = self.state, self._from_mapper, self.estimate, self.current
         return self._event(
             "pose",
-            {
-                "true": self.state.true.to_dict(),
-                "odom": self.state.odom.to_dict(),
-                "corrected": self.corrected_pose().to_dict(),
-                "distance": self.state.travelled,
-                "space": self.current,
+            lambda: {
+                "true": state.true.to_dict(),
+                "odom": state.odom.to_dict(),
+                "corrected": (frame @ estimate).to_dict(),
+                "distance": state.travelled,
+                "space": space,
             },
         )
 
@@ -754,27 +769,28 @@ class Explorer:
         """Fire ``sonars``; returns their ranges (inf: no echo) and the readings event."""
         scan = simulate_scan(self.world, self.state.true, sonars, self._sonar_rng, self.sonar_model)
         ranges = scan.ranges
+        ranges.flags.writeable = False  # the event below reads it later
         hit = np.isfinite(ranges)
         est_points = self._beam_points(sonars, ranges)
         self._fired_points = est_points  # the last firing's points (mapper frame, inf kept)
-        event = self._event(
-            "readings",
-            {
+        frame, estimate, space = self._from_mapper, self.estimate, self.current
+
+        def payload() -> dict[str, Any]:
+            seen = est_points[hit]
+            return {
                 "sonars": label,
-                "pose": self.corrected_pose().to_dict(),
+                "pose": (frame @ estimate).to_dict(),
                 "ranges": [float(r) if np.isfinite(r) else None for r in ranges],
-                "points": self._points_to_map(est_points[hit]).round(4).tolist(),
+                "points": (frame.apply(seen) if len(seen) else seen).round(4).tolist(),
                 "true_points": scan.points().round(4).tolist(),
-                "space": self.current,
-            },
-        )
-        return ranges, event
+                "space": space,
+            }
+
+        return ranges, self._event("readings", payload)
 
     def _beam_points(self, sonars: tuple[SonarSpec, ...], ranges: FloatArray) -> FloatArray:
         """Every reading as a point on its beam axis, seen from the estimate (inf rows kept)."""
-        mx = np.array([s.x for s in sonars])
-        my = np.array([s.y for s in sonars])
-        yaw = np.array([s.yaw for s in sonars])
+        mx, my, yaw = _mounts(sonars)
         est = self.estimate
         c, s = math.cos(est.theta), math.sin(est.theta)
         ox = est.x + c * mx - s * my
@@ -805,11 +821,12 @@ class Explorer:
         turn = np.array([[c, -s], [s, c]])
         self._travel += turn @ np.array([delta.x, delta.y])
         self._travel_raw += turn @ raw
-        self._since_heading_fix[0] += float(np.hypot(*raw))
+        raw_length = float(np.hypot(raw[0], raw[1]))
+        self._since_heading_fix[0] += raw_length
         self._since_heading_fix[1] += abs(delta.theta)
         if not self._frame_fixed:
             self._root_travel[0] += math.hypot(delta.x, delta.y)
-            self._root_travel[1] += float(np.hypot(*raw))
+            self._root_travel[1] += raw_length
         self.estimate = self.estimate @ delta
         if self.state.collided:
             self.counters["collisions"] += 1

@@ -552,21 +552,33 @@ def _ring_constants(sonars: tuple[SonarSpec, ...], model: SonarModel) -> _Ring:
     )
 
 
+#: The (ring, model, constants) of the last :func:`_beams` call on a tuple ring: the explorer
+#: fires the same ring thousands of times in a row.
+_last_ring: tuple[tuple[SonarSpec, ...], SonarModel, _Ring] | None = None
+
+
 def _beams(
     pose: Pose2, sonars: Sequence[SonarSpec], model: SonarModel
 ) -> tuple[_Ring, FloatArray, FloatArray]:
     """The ring's constants, and the beam origins (K, 2) and axes (K,) from ``pose``."""
     if not isinstance(pose, Pose2):
         raise ValueError(f"pose must be a Pose2, got {type(pose).__name__}")
-    if not isinstance(model, SonarModel):
-        raise ValueError(f"model must be a SonarModel, got {type(model).__name__}")
-    if isinstance(sonars, SonarSpec) or not isinstance(sonars, Sequence):
-        raise ValueError("sonars must be a sequence of SonarSpec")
-    ring = tuple(sonars)
-    for k, spec in enumerate(ring):
-        if not isinstance(spec, SonarSpec):
-            raise ValueError(f"sonars[{k}] must be a SonarSpec, got {type(spec).__name__}")
-    const = _ring_constants(ring, model)
+    global _last_ring
+    last = _last_ring
+    if last is not None and last[0] is sonars and last[1] is model:
+        const = last[2]  # the ring and model fired last time: checked and computed then
+    else:
+        if not isinstance(model, SonarModel):
+            raise ValueError(f"model must be a SonarModel, got {type(model).__name__}")
+        if isinstance(sonars, SonarSpec) or not isinstance(sonars, Sequence):
+            raise ValueError("sonars must be a sequence of SonarSpec")
+        ring = tuple(sonars)
+        for k, spec in enumerate(ring):
+            if not isinstance(spec, SonarSpec):
+                raise ValueError(f"sonars[{k}] must be a SonarSpec, got {type(spec).__name__}")
+        const = _ring_constants(ring, model)
+        if ring is sonars:  # a tuple (immutable), so the same object is the same ring
+            _last_ring = (ring, model, const)
     c, s = math.cos(pose.theta), math.sin(pose.theta)
     mx, my = const.mounts[:, 0], const.mounts[:, 1]
     origins = np.stack([pose.x + c * mx - s * my, pose.y + s * mx + c * my], axis=1)

@@ -66,6 +66,19 @@ def test_the_same_seed_replays_bit_for_bit() -> None:
     assert other.map_dict()["trajectory"] != runs[0][1]["trajectory"]
 
 
+def test_payloads_read_late_report_the_moment_of_their_event() -> None:
+    # Readings and pose payloads are built on first read; read at the end of the run, they
+    # must say what they said when read at once (the pose, the points, the space of then).
+    plan = builtin_plan("office_corridor")
+    at_once = Explorer.from_plan(plan, ExploreOptions(seed=2, max_events=3000))
+    now = [e.to_dict() for e in iter(at_once.step, None)]
+    late_explorer = Explorer.from_plan(plan, ExploreOptions(seed=2, max_events=3000))
+    late = list(iter(late_explorer.step, None))
+    kinds = {e.kind for e in late}
+    assert {"pose", "readings", "pose_corrected", "room_fitted"} <= kinds
+    assert [e.to_dict() for e in late] == now
+
+
 def test_pose_correction_keeps_the_pose_error_below_odometry() -> None:
     # Measured over four seeds on the paper's floor: the corrected pose ends within a
     # fraction of the odometry error (odometry drifts by metres over ~100 m).
