@@ -92,7 +92,7 @@ from xml.sax.saxutils import escape
 
 import numpy as np
 
-from core.explorer import ExploreOptions, Explorer
+from core.explorer import ExploreOptions
 from core.exports import write_atomic
 from core.floorplan import builtin_names
 from core.geometry import FloatArray, Pose2
@@ -271,7 +271,7 @@ def run_one(
             else ExploreOptions(seed=seed, max_events=max_events)
         )
         loaded = _load(world, options.robot_radius)
-        explorer = Explorer(loaded.world, loaded.start, options, name=loaded.name)
+        explorer = loaded.explorer(options)
         start = time.process_time()
         events = explorer.run()
         cpu = time.process_time() - start

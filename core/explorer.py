@@ -503,6 +503,11 @@ class Explorer:
     options : ExploreOptions
     name : str
         For messages and the map's metadata.
+    start_axes : float, optional
+        The true orientation [rad] of the room the robot starts in, where a truth outside
+        the world knows it (an occupancy map's segmentation); the map is laid on the world
+        with its first space on those axes (:attr:`map_to_world`). Without it, a world's
+        labelled rooms give them.
 
     Examples
     --------
@@ -514,10 +519,19 @@ class Explorer:
     """
 
     def __init__(
-        self, world: World, start: Pose2, options: ExploreOptions | None = None, name: str = ""
+        self,
+        world: World,
+        start: Pose2,
+        options: ExploreOptions | None = None,
+        name: str = "",
+        *,
+        start_axes: float | None = None,
     ) -> None:
         if not isinstance(world, World):
             raise ValueError(f"world must be a World, got {type(world).__name__}")
+        if start_axes is not None and not math.isfinite(start_axes):
+            raise ValueError(f"start_axes must be a finite angle in radians, got {start_axes}")
+        self._start_axes = start_axes
         self.options = ExploreOptions() if options is None else options
         if not isinstance(self.options, ExploreOptions):
             raise ValueError(f"options must be ExploreOptions, got {type(options).__name__}")
@@ -618,15 +632,16 @@ class Explorer:
         against that space); its axes are the first space's axes, whose orientation in the
         world no sonar can observe: they are taken as the true axes of the room the robot
         started in (the quarter turn nearest the robot's estimate), the map turned about the
-        start so that the start stays where the robot knows it is. Without labelled rooms in
-        the world, the robot's estimate is used for the orientation too.
+        start so that the start stays where the robot knows it is. Those axes are
+        ``start_axes`` where given, else the world's labelled room's; with neither (a map
+        without ground truth), the robot's estimate is used for the orientation too.
         """
         believed = self._world_from_mapper() @ self._frame
-        true = self._true_start_room()
-        if true is None:
+        axes = self._true_start_axes()
+        if axes is None:
             return believed
-        turns = round(wrap_angle(believed.theta - true[2]) / (math.pi / 2))
-        theta = true[2] + turns * (math.pi / 2)
+        turns = round(wrap_angle(believed.theta - axes) / (math.pi / 2))
+        theta = axes + turns * (math.pi / 2)
         # Turned about the start, the one place whose world pose the robot knows: where the
         # map puts the start stays on the true start.
         start = (self._frame.inverse() @ self._start).xy
@@ -636,19 +651,22 @@ class Explorer:
             at.x - (c * start[0] - s * start[1]), at.y - (s * start[0] + c * start[1]), theta
         )
 
-    def _true_start_room(self) -> tuple[float, float, float] | None:
+    def _true_start_axes(self) -> float | None:
+        """The true orientation of the start room's axes [rad], if anything knows it."""
+        if self._start_axes is not None:
+            return self._start_axes
         start = self.state.odom_origin
         room = self.world.room_of(start.x, start.y)
         if room is None or self.world.box_rooms is None:
             return None
         for box, label in zip(self.world.free_boxes, self.world.box_rooms, strict=True):
             if label == room:
-                return float(box[0]), float(box[1]), float(box[2])
+                return float(box[2])
         return None
 
     def first_space_error(self) -> dict[str, float] | None:
         """How far the mapper turned the first space from its true axes [deg]."""
-        if not self._frame_fixed or self._true_start_room() is None:
+        if not self._frame_fixed or self._true_start_axes() is None:
             return None
         believed = self._world_from_mapper() @ self._frame
         return {

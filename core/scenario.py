@@ -20,9 +20,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
+
+from core.explorer import ExploreOptions, Explorer
 from core.floorplan import FloorPlan, builtin_names, builtin_plan, load_plan
-from core.geometry import Pose2
-from core.metrics import Truth
+from core.geometry import Pose2, points_in_polygon
+from core.metrics import Truth, min_area_rectangle
 from core.occupancy import (
     OccupancyMap,
     benchmark_truth,
@@ -61,6 +64,10 @@ class Scenario:
         The plan it was built from (``None`` for an occupancy map).
     occupancy : OccupancyMap or None
         The map it was built from (``None`` for a plan).
+    start_axes : float or None, rad
+        The true orientation of the room the robot starts in, from the truth of a map (the
+        axes of the smallest rectangle about its room); ``None`` for a plan, whose world's
+        labelled rooms say it, and for a map without ground truth.
     """
 
     name: str
@@ -72,6 +79,15 @@ class Scenario:
     floor_area: float
     plan: FloorPlan | None = None
     occupancy: OccupancyMap | None = None
+    start_axes: float | None = None
+
+    def explorer(self, options: ExploreOptions | None = None) -> Explorer:
+        """An exploration of this world from its start.
+
+        The map it makes is laid on the world (``map_to_world``) with its first space on the
+        true axes of the start room, as for every world whose truth says them.
+        """
+        return Explorer(self.world, self.start, options, name=self.name, start_axes=self.start_axes)
 
     def bounds(self) -> tuple[float, float, float, float]:
         """(x_min, y_min, x_max, y_max) of the walls [m] (of the rooms, for a plan)."""
@@ -112,7 +128,17 @@ class Scenario:
         # A robot is set down in a room: the start is the most open spot of a scored room,
         # not of a hall or an outdoor patch the benchmark leaves out.
         start = start_pose(occ, robot_radius, within=truth.room_polygons)
-        return cls(occ.name, floor, start, truth, truth_all, "benchmark", area, occupancy=occ)
+        return cls(
+            occ.name,
+            floor,
+            start,
+            truth,
+            truth_all,
+            "benchmark",
+            area,
+            occupancy=occ,
+            start_axes=_room_axes(truth_all, start),
+        )
 
 
 def is_map_file(world: str | os.PathLike[str]) -> bool:
@@ -160,3 +186,12 @@ def _plain_floor(path: Path, ground_truth: Path) -> Path:
         )
         return plain if same else path
     return path
+
+
+def _room_axes(truth: Truth, at: Pose2) -> float | None:
+    """The orientation [rad] of the true room holding ``at``: its smallest rectangle's axes."""
+    point = np.array([[at.x, at.y]], dtype=np.float64)
+    for ring in truth.room_polygons:
+        if points_in_polygon(point, ring)[0]:
+            return min_area_rectangle(ring)[4]
+    return None

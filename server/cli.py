@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from core.explorer import ExploreOptions, Explorer
+from core.explorer import ExploreOptions
 from core.exports import write_atomic
 from core.hough import fit_rectangle, grid_for
 from core.metrics import score_map
@@ -132,7 +132,7 @@ def _explore(args: argparse.Namespace) -> int:
         options = ExploreOptions(
             seed=args.seed, anchors=not args.no_anchors, pose_correction=not args.no_pose_correction
         )
-        explorer = Explorer(loaded.world, loaded.start, options, name=loaded.name)
+        explorer = loaded.explorer(options)
     except ValueError as exc:
         raise UsageError(f"{args.world}: {exc}") from None
     start = time.process_time()

@@ -90,14 +90,14 @@ def core_explorer(
     """The real explorer, :class:`core.explorer.Explorer` with :class:`ExploreOptions`."""
     import dataclasses
 
-    from core.explorer import ExploreOptions, Explorer
+    from core.explorer import ExploreOptions
 
     known = {f.name for f in dataclasses.fields(ExploreOptions)}
     unknown = sorted(k for k, v in requested.items() if v is not None and k not in known)
     if unknown:
         raise Unprocessable(f"options not supported by the explorer: {', '.join(unknown)}")
     options = ExploreOptions(**{k: v for k, v in requested.items() if v is not None})
-    explorer: ExplorerLike = Explorer(scenario.world, scenario.start, options, name=scenario.name)
+    explorer: ExplorerLike = scenario.explorer(options)
     return explorer, options.to_dict()
 
 

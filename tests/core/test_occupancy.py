@@ -14,7 +14,8 @@ import numpy.typing as npt
 import pytest
 from PIL import Image
 
-from core.geometry import Pose2
+from core.explorer import ExploreOptions, Explorer
+from core.geometry import Pose2, wrap_angle
 from core.metrics import Truth, polygon_area, polygon_centroid
 from core.occupancy import (
     FREE,
@@ -33,6 +34,7 @@ from core.occupancy import (
     truth_from_segmentation,
     world_from_occupancy,
 )
+from core.scenario import Scenario
 from core.world import World
 
 DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
@@ -357,6 +359,52 @@ def test_start_pose(two_rooms: OccupancyMap) -> None:
     assert world.clearance(in_a.x, in_a.y) >= 0.95
     # A room too narrow for the robot to start in: the widest spot anywhere, as without it.
     assert start_pose(two_rooms, 1.1, within=(room_a,)) == start_pose(two_rooms, 1.1)
+
+
+def _tilted_room(theta_deg: float) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint8]]:
+    """One 5 m × 3 m room turned by ``theta_deg`` in an 80 × 80-cell map, walls all round."""
+    rows, cols = np.mgrid[0:80, 0:80]
+    t = math.radians(theta_deg)
+    u = (cols - 40) * math.cos(t) + (rows - 40) * math.sin(t)
+    v = -(cols - 40) * math.sin(t) + (rows - 40) * math.cos(t)
+    grid = np.full((80, 80), WALL_PX, dtype=np.uint8)
+    grid[(np.abs(u) < 25) & (np.abs(v) < 15)] = FREE_PX
+    truth = np.where(grid == FREE_PX, 255, 0).astype(np.uint8)
+    return grid, truth
+
+
+@pytest.mark.parametrize("theta_deg", [0.0, 20.0, -33.0])
+def test_start_axes_are_the_true_start_rooms(tmp_path: Path, theta_deg: float) -> None:
+    grid, truth = _tilted_room(theta_deg)
+    scenario = Scenario.from_map(_write_map(tmp_path, grid, truth=truth))
+    assert scenario.start_axes is not None
+    # The room's cells make a staircase outline; its smallest rectangle keeps the room's axes.
+    off = (math.degrees(scenario.start_axes) - theta_deg + 45.0) % 90.0 - 45.0
+    assert abs(off) < 1.0
+    grid, _ = _tilted_room(theta_deg)
+    assert Scenario.from_map(_write_map(tmp_path, grid, name="bare")).start_axes is None
+
+
+def test_a_map_is_laid_on_its_start_rooms_true_axes(two_rooms: OccupancyMap) -> None:
+    assert two_rooms.ground_truth is not None
+    scenario = Scenario.from_map(two_rooms.ground_truth.parent / "m.yaml")
+    assert scenario.start_axes == pytest.approx(0.0)
+    options = ExploreOptions(seed=3, max_events=20_000)
+    laid, own = scenario.explorer(options), Explorer(scenario.world, scenario.start, options)
+    laid.run()
+    own.run()
+    # The same exploration: where the map is laid changes nothing the robot does.
+    assert laid.seq == own.seq and laid.map_dict()["rooms"] == own.map_dict()["rooms"]
+    assert laid.map_to_world.theta % (math.pi / 2) == pytest.approx(0.0, abs=1e-9)
+    # Laid on its own estimate, the map is turned by the first space's error, and that error
+    # is reported only where the true axes are known.
+    error = laid.first_space_error()
+    assert error is not None and own.first_space_error() is None
+    turned = math.degrees(abs(wrap_angle(own.map_to_world.theta - laid.map_to_world.theta)))
+    assert error["theta_deg"] == pytest.approx(turned, abs=1e-9)
+    assert math.dist(laid.map_to_world.xy, own.map_to_world.xy) < 0.5
+    with pytest.raises(ValueError, match="start_axes"):
+        Explorer(scenario.world, scenario.start, options, start_axes=math.nan)
 
 
 # --------------------------------------------------------------------------------------------
