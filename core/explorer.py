@@ -200,6 +200,8 @@ LEG_GATE = (math.radians(3.0), math.radians(0.6), 0.03)
 #: space, and in a space entered by a door, where a loop that started mid-wall (its first
 #: rectangle too short) drives that wall again to its corner.
 LOOP_FOLLOWED = (0.6, 0.9)
+#: Passages this near a door's wall line, across it, are doors of the same wall [m].
+DOOR_LINE_TOL = 0.5
 #: Largest position correction taken from one ring firing against a rectangle [m].
 MAX_POSITION_FIX = 0.4
 #: … and along an axis where two opposite walls confirm it [m]
@@ -2336,6 +2338,13 @@ class Explorer:
         )
         extent = (corners - door) @ along
         lead = min(width / 2 + 1.5, -float(extent.min()) - d, float(extent.max()) - d)
+        # Nor from in front of another door of this wall: the side sonar sees no wall there,
+        # and the robot, seeking the wall to follow, drove through that door.
+        for other in self.map.passages:
+            rel = other.xy - door
+            gap = abs(float(rel @ along))
+            if abs(float(rel @ n)) <= DOOR_LINE_TOL and gap > 1e-6:
+                lead = min(lead, gap - other.width / 2 - 0.3)
         if lead < width / 2 + 0.3:
             return None
         start = door - n * d - along * lead

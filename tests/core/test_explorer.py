@@ -437,6 +437,47 @@ def test_scans_stay_on_this_side_of_a_door_the_first_sweep_looked_through(seed: 
     assert score.median_centre_error is not None and score.median_centre_error < 0.2
 
 
+def _two_doors_a_metre_apart() -> FloorPlan:
+    # A corridor 10 × 1.6 m; above it, behind a 0.1 m wall, two rooms, each by a 0.8 m door,
+    # the doors' centres 1.8 m apart (1 m of wall between them). The robot starts in the
+    # corridor.
+    return FloorPlan.from_dict(
+        {
+            "format": "roomgraph.floorplan/1",
+            "name": "two doors a metre apart",
+            "rooms": [
+                {"id": "c", "x": 5.0, "y": 0.8, "width": 10.0, "height": 1.6, "theta": 0.0},
+                {"id": "a", "x": 2.225, "y": 3.7, "width": 4.45, "height": 4.0, "theta": 0.0},
+                {"id": "b", "x": 7.275, "y": 3.7, "width": 5.45, "height": 4.0, "theta": 0.0},
+            ],
+            "doors": [
+                {"id": "da", "between": ["c", "a"], "x": 3.5, "y": 1.65, "width": 0.8},
+                {"id": "db", "between": ["c", "b"], "x": 5.3, "y": 1.65, "width": 0.8},
+            ],
+            "obstacles": [],
+            "start": {"x": 8.0, "y": 0.8, "theta": 0.0},
+        }
+    )
+
+
+def test_a_door_is_looked_for_from_beside_its_wall_not_from_a_neighbouring_door() -> None:
+    # Before going through a mapped door the robot finds it again with the side sonar,
+    # driving along its wall from a metre and a half before it. That start stood in front of
+    # the other door: the side sonar saw no wall there, the robot drove to the wall to
+    # follow, through that door, and the try failed. So seeds 0-9 went through both doors on
+    # 4 of 10 seeds; the run now starts short of the other door (10 of 10).
+    plan = _two_doors_a_metre_apart()
+    both = 0
+    for seed in range(10):
+        explorer = Explorer.from_plan(plan, ExploreOptions(seed=seed))
+        explorer.run()
+        result = explorer.map_dict()
+        score = score_map(result, Truth.from_plan(plan))
+        through = sum(p["to"] is not None for p in result["passages"])
+        both += through == 2 and len(score.matched) == 3
+    assert both >= 9
+
+
 def test_a_side_ends_where_an_open_end_leads_into_a_space_already_mapped() -> None:
     # A corridor (x 0 to 12, y 0 to 2) opens at its east end onto a mapped cross corridor
     # (x 12.1 to 14.1); a door across it, level with the follow line, leads into a room. The
