@@ -24,7 +24,10 @@ that place is the mean of where the wall following saw the door's opening and wh
 rectangle, fitted a step past the door, put it (:func:`_carried_offset`). Passages are the
 openings the side sonar sees in the wall followed, and doors flush with a corner, which it
 does not: one the side runs into, seen through by the front sonar (:meth:`Explorer._door_ahead`),
-and one the corner the side stops at cuts short (:func:`_cut_at_corner`). Once nothing is left
+and one the corner the side stops at cuts short (:func:`_cut_at_corner`). A try at a door that
+reached none of its approaches (the robot wedged against something it believes far off) is
+not the door's fault: the robot drives out the way a sweep reads farthest, fixes its pose,
+and tries the door again later (:meth:`Explorer._escape`). Once nothing is left
 to explore, the map is relaxed (:func:`core.mapper.relax`:
 rooms side by side share a wall, whatever chains of doors placed them) and the robot moved
 with the space it is in. The first space is explored before the distance scale is learned:
@@ -202,6 +205,8 @@ LEG_GATE = (math.radians(3.0), math.radians(0.6), 0.03)
 LOOP_FOLLOWED = (0.6, 0.9)
 #: Passages this near a door's wall line, across it, are doors of the same wall [m].
 DOOR_LINE_TOL = 0.5
+#: How far the robot drives out into the open when every way to a door was blocked [m].
+ESCAPE_DISTANCE = 1.0
 #: Largest position correction taken from one ring firing against a rectangle [m].
 MAX_POSITION_FIX = 0.4
 #: … and along an axis where two opposite walls confirm it [m]
@@ -586,6 +591,7 @@ class Explorer:
         self._frame_fixed = False
         self._queue: deque[int] = deque()
         self._tries: dict[int, int] = {}
+        self._approached = True
         self._beyond: tuple[FloatArray, FloatArray] | None = None
         self._trajectory = _Trajectory()
         self._record()
@@ -1732,6 +1738,29 @@ class Explorer:
             return None
         return float(np.mean(t[best : best + int(count[best])]))
 
+    def _escape(self, space: Space) -> Iterator[Event]:
+        """Drive out into the open, the way a sweep reads farthest, and fix the pose there.
+
+        A robot that reached no approach to a door has stood against something (a door
+        jamb, a wall it believes metres away) for every try: every way it planned led into
+        it. The sweep's longest free reading leads away from it."""
+        ranges, event = self._fire(self.sweep, "sweep")
+        yield event
+        far = self.options.max_range
+        dirs = sorted(
+            self._beam_dirs(self.sweep, ranges), key=lambda b: -(far if b[1] is None else b[1])
+        )
+        here = self.estimate.xy
+        for angle, dist in dirs[:: max(1, len(dirs) // 24)]:  # 24 tries, longest first
+            reach = min(ESCAPE_DISTANCE, (far if dist is None else dist) - 0.6)
+            if reach < 0.3:
+                continue
+            to = here + reach * np.array([math.cos(angle), math.sin(angle)])
+            if self._segment_free(here, to):
+                yield from self._go_straight(to)
+                break
+        yield from self._relocalise(space)
+
     def _relocalise(self, space: Space) -> Generator[Event, None, bool]:
         """Fix the heading and the position in ``space`` from a sweep, the position however
         far off within a metre.
@@ -2281,6 +2310,8 @@ class Explorer:
         # odometry's), as a reactive door-passing behaviour would.
         seen = yield from self._locate_door(door, n, passage.width, here_space)
         aim = passage.xy if seen is None or self.options.pose_correction else passage.xy - seen
+        if relocalise:  # the first try: whether any approach to the door is reached
+            self._approached = False
         # Where the door really is may still be off by a hand's width: on contact with a jamb,
         # back off and try again a little to either side.
         for shift in (0.0, 0.12, -0.12, 0.24, -0.24):
@@ -2288,6 +2319,7 @@ class Explorer:
             ok = yield from self._go_to(approach, here_space)
             if not ok:
                 continue
+            self._approached = True
             yield from self._turn(wrap_angle(facing - self.estimate.theta))
             if self.options.pose_correction:
                 r, event = self._fire(self.ring, "ring")
@@ -2533,6 +2565,15 @@ class Explorer:
                     self._queue.append(passage.id)
                     continue
             ok = reached and (yield from self._traverse(passage, forward=True))
+            if not ok and reached and not self._approached:
+                # The robot got nowhere near the door (it is stuck, or lost): not this
+                # passage's fault. Back out into open space, and try it again later.
+                yield from self._escape(origin)
+                tries = self._tries.get(passage.id, 0) + 1
+                self._tries[passage.id] = tries
+                if tries < 3:
+                    self._queue.append(passage.id)
+                    continue
             if not ok:
                 self.map = self.map.with_passage(replace(passage, traversable=False))
                 yield self._event("passage_found", {"passage": self._passage_dict(passage.id)})

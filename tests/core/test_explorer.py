@@ -5,16 +5,17 @@ from __future__ import annotations
 import json
 import math
 import statistics
+from collections.abc import Generator
 from typing import Any
 
 import numpy as np
 import pytest
 
-from core.events import EVENT_KINDS
+from core.events import EVENT_KINDS, Event
 from core.explorer import MAX_STEP_DEPTH, ExploreOptions, Explorer
 from core.floorplan import FloorPlan, builtin_plan, builtin_plans
 from core.geometry import Pose2
-from core.mapper import Space
+from core.mapper import Passage, Space
 from core.metrics import Truth, score_map
 
 
@@ -416,6 +417,40 @@ def _corridor_ending_in_a_door() -> FloorPlan:
             "start": {"x": 1.0, "y": 1.0, "theta": 0.0},
         }
     )
+
+
+def test_a_door_the_robot_got_nowhere_near_is_tried_again_after_it_backs_out(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The first try at the door reaches none of its approaches (as when the robot stands
+    # wedged in a doorway it believes a metre away): that is not the door's fault. The
+    # robot backs out the way a sweep reads farthest, fixes its pose, and tries it again
+    # later; before, the door was marked impassable at once and the room behind it lost.
+    plan = _corridor_ending_in_a_door()
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=0))
+    real = Explorer._traverse
+    tries: list[tuple[int, int]] = []  # (passage, event seq) of each queued try
+
+    def wedged_once(
+        self: Explorer, passage: Passage, forward: bool, relocalise: bool = True
+    ) -> Generator[Event, None, bool]:
+        if forward and relocalise:
+            tries.append((passage.id, self.seq))
+        if len(tries) == 1:
+            self._approached = False
+            return False
+        return (yield from real(self, passage, forward, relocalise))
+
+    monkeypatch.setattr(Explorer, "_traverse", wedged_once)
+    events = []
+    while (event := explorer.step()) is not None:
+        events.append(event)
+    assert len(tries) >= 2 and tries[0][0] == tries[1][0]
+    between = [e for e in events if tries[0][1] <= e.seq < tries[1][1]]
+    assert any(e.kind == "readings" and e.data["sonars"] == "sweep" for e in between)
+    result = explorer.map_dict()
+    assert [p["to"] is not None for p in result["passages"]] == [True]
+    assert score_map(result, Truth.from_plan(plan)).room_recall == 1.0
 
 
 @pytest.mark.parametrize("seed", range(3))
