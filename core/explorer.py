@@ -1739,7 +1739,8 @@ class Explorer:
         return float(np.mean(t[best : best + int(count[best])]))
 
     def _escape(self, space: Space) -> Iterator[Event]:
-        """Drive out into the open, the way a sweep reads farthest, and fix the pose there.
+        """Drive out into the open, the way a sweep reads farthest, and (with pose correction)
+        fix the pose there.
 
         A robot that reached no approach to a door has stood against something (a door
         jamb, a wall it believes metres away) for every try: every way it planned led into
@@ -1759,7 +1760,8 @@ class Explorer:
             if self._segment_free(here, to):
                 yield from self._go_straight(to)
                 break
-        yield from self._relocalise(space)
+        if self.options.pose_correction:
+            yield from self._relocalise(space)
 
     def _relocalise(self, space: Space) -> Generator[Event, None, bool]:
         """Fix the heading and the position in ``space`` from a sweep, the position however

@@ -894,6 +894,21 @@ def test_the_odometry_scale_is_learned_from_the_position_fixes() -> None:
     assert blind.map_dict()["stats"]["odometry_gain"] == 1.0
 
 
+def test_without_pose_correction_no_sonar_reading_moves_the_pose() -> None:
+    # The paper's own simulation: anchors only. Its pose moves only with the map (a space
+    # anchored at its door, turned onto the shared axes, the map relaxed), never by a fix
+    # from the sonar, also when a robot that got nowhere near a door backs out and looks
+    # round (seeds 0-9 of paper_floor had 25 such fixes when it did).
+    plan = builtin_plan("paper_floor")
+    reasons = set()
+    for seed in range(10):
+        explorer = Explorer.from_plan(plan, ExploreOptions(seed=seed, pose_correction=False))
+        while (event := explorer.step()) is not None:
+            if event.kind == "pose_corrected":
+                reasons.add(event.data["reason"])
+    assert reasons and reasons <= {"anchor", "space turned onto the shared axes", "map relaxed"}
+
+
 def test_a_door_jamb_beside_the_corridor_is_not_taken_for_its_end_wall() -> None:
     # office_corridor seed 2: following the corridor, the front sonar's beam met a door jamb
     # in the wall followed 0.37 m before the end wall, and the position fix from that echo
