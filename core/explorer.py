@@ -2537,6 +2537,7 @@ class Explorer:
         if route is None:
             return False
         yield self._phase("navigate", goal=goal)
+        self._approached = True
         for there, passage in route:
             ok = yield from self._traverse(passage, forward=passage.origin == self.current)
             if not ok:
@@ -2560,7 +2561,10 @@ class Explorer:
                 continue
             reached = yield from self._navigate(passage.origin)
             if not reached:
-                # Not this passage's fault: try it again later, from wherever the robot is.
+                # Not this passage's fault: try it again later, from wherever the robot is;
+                # out in the open first if the way back got nowhere near its door.
+                if not self._approached and self.current is not None:
+                    yield from self._escape(self.map.space(self.current))
                 tries = self._tries.get(passage.id, 0) + 1
                 self._tries[passage.id] = tries
                 if tries < 3:

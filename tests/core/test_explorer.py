@@ -453,6 +453,40 @@ def test_a_door_the_robot_got_nowhere_near_is_tried_again_after_it_backs_out(
     assert score_map(result, Truth.from_plan(plan)).room_recall == 1.0
 
 
+def test_a_way_back_that_got_nowhere_near_its_door_is_tried_again_after_backing_out(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # Going back through a door already mapped, to try the next one from the corridor, the
+    # robot reaches none of the door's approaches once. Before the next door is tried again,
+    # it backs out the way a sweep reads farthest: wedged, every later try had failed the same
+    # way, and after three the doors beyond were dropped.
+    plan = _two_doors_a_metre_apart()
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=0))
+    real = Explorer._traverse
+    back: list[int] = []  # event seq of each try at a door from its far side
+
+    def wedged_once(
+        self: Explorer, passage: Passage, forward: bool, relocalise: bool = True
+    ) -> Generator[Event, None, bool]:
+        if not forward and relocalise:
+            back.append(self.seq)
+            if len(back) == 1:
+                self._approached = False
+                return False
+        return (yield from real(self, passage, forward, relocalise))
+
+    monkeypatch.setattr(Explorer, "_traverse", wedged_once)
+    events = []
+    while (event := explorer.step()) is not None:
+        events.append(event)
+    assert len(back) >= 2
+    between = [e for e in events if back[0] <= e.seq < back[1]]
+    assert any(e.kind == "readings" and e.data["sonars"] == "sweep" for e in between)
+    result = explorer.map_dict()
+    assert [p["to"] is not None for p in result["passages"]] == [True, True]
+    assert score_map(result, Truth.from_plan(plan)).room_recall == 1.0
+
+
 @pytest.mark.parametrize("seed", range(3))
 def test_scans_stay_on_this_side_of_a_door_the_first_sweep_looked_through(seed: int) -> None:
     # The first sweep reads through the door to the side corridor's far wall: the west side
