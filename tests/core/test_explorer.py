@@ -506,26 +506,41 @@ def test_scans_stay_on_this_side_of_a_door_the_first_sweep_looked_through(seed: 
     assert score.median_centre_error is not None and score.median_centre_error < 0.2
 
 
+def _plan(
+    name: str,
+    rooms: list[dict[str, Any]],
+    doors: list[dict[str, Any]],
+    start: tuple[float, float, float],
+) -> FloorPlan:
+    """A floor plan without obstacles from its rooms and doors, the robot at ``start``."""
+    return FloorPlan.from_dict(
+        {
+            "format": "roomgraph.floorplan/1",
+            "name": name,
+            "rooms": rooms,
+            "doors": doors,
+            "obstacles": [],
+            "start": dict(zip(("x", "y", "theta"), start, strict=True)),
+        }
+    )
+
+
 def _two_doors_a_metre_apart() -> FloorPlan:
     # A corridor 10 × 1.6 m; above it, behind a 0.1 m wall, two rooms, each by a 0.8 m door,
     # the doors' centres 1.8 m apart (1 m of wall between them). The robot starts in the
     # corridor.
-    return FloorPlan.from_dict(
-        {
-            "format": "roomgraph.floorplan/1",
-            "name": "two doors a metre apart",
-            "rooms": [
-                {"id": "c", "x": 5.0, "y": 0.8, "width": 10.0, "height": 1.6, "theta": 0.0},
-                {"id": "a", "x": 2.225, "y": 3.7, "width": 4.45, "height": 4.0, "theta": 0.0},
-                {"id": "b", "x": 7.275, "y": 3.7, "width": 5.45, "height": 4.0, "theta": 0.0},
-            ],
-            "doors": [
-                {"id": "da", "between": ["c", "a"], "x": 3.5, "y": 1.65, "width": 0.8},
-                {"id": "db", "between": ["c", "b"], "x": 5.3, "y": 1.65, "width": 0.8},
-            ],
-            "obstacles": [],
-            "start": {"x": 8.0, "y": 0.8, "theta": 0.0},
-        }
+    return _plan(
+        "two doors a metre apart",
+        [
+            {"id": "c", "x": 5.0, "y": 0.8, "width": 10.0, "height": 1.6, "theta": 0.0},
+            {"id": "a", "x": 2.225, "y": 3.7, "width": 4.45, "height": 4.0, "theta": 0.0},
+            {"id": "b", "x": 7.275, "y": 3.7, "width": 5.45, "height": 4.0, "theta": 0.0},
+        ],
+        [
+            {"id": "da", "between": ["c", "a"], "x": 3.5, "y": 1.65, "width": 0.8},
+            {"id": "db", "between": ["c", "b"], "x": 5.3, "y": 1.65, "width": 0.8},
+        ],
+        (8.0, 0.8, 0.0),
     )
 
 
@@ -552,22 +567,18 @@ def test_a_side_ends_where_an_open_end_leads_into_a_space_already_mapped() -> No
     # (x 12.1 to 14.1); a door across it, level with the follow line, leads into a room. The
     # robot follows the corridor's bottom wall east, 0.6 m from it. It stops at the mouth:
     # driving on along the line, it went through the door and round the room beyond.
-    plan = FloorPlan.from_dict(
-        {
-            "format": "roomgraph.floorplan/1",
-            "name": "a corridor open onto a cross corridor",
-            "rooms": [
-                {"id": "A", "x": 6.0, "y": 1.0, "width": 12.0, "height": 2.0, "theta": 0.0},
-                {"id": "B", "x": 13.1, "y": 1.0, "width": 2.0, "height": 10.0, "theta": 0.0},
-                {"id": "C", "x": 16.2, "y": 1.0, "width": 4.0, "height": 6.0, "theta": 0.0},
-            ],
-            "doors": [
-                {"id": "ab", "between": ["A", "B"], "x": 12.05, "y": 1.0, "width": 1.9},
-                {"id": "bc", "between": ["B", "C"], "x": 14.15, "y": 0.6, "width": 0.9},
-            ],
-            "obstacles": [],
-            "start": {"x": 8.0, "y": 0.6, "theta": 0.0},
-        }
+    plan = _plan(
+        "a corridor open onto a cross corridor",
+        [
+            {"id": "A", "x": 6.0, "y": 1.0, "width": 12.0, "height": 2.0, "theta": 0.0},
+            {"id": "B", "x": 13.1, "y": 1.0, "width": 2.0, "height": 10.0, "theta": 0.0},
+            {"id": "C", "x": 16.2, "y": 1.0, "width": 4.0, "height": 6.0, "theta": 0.0},
+        ],
+        [
+            {"id": "ab", "between": ["A", "B"], "x": 12.05, "y": 1.0, "width": 1.9},
+            {"id": "bc", "between": ["B", "C"], "x": 14.15, "y": 0.6, "width": 0.9},
+        ],
+        (8.0, 0.6, 0.0),
     )
     explorer = Explorer.from_plan(plan, ExploreOptions(seed=0))
     # The mapper frame is the start pose; B is mapped, A is being followed (its east end,
