@@ -2545,6 +2545,14 @@ class Explorer:
             self.current = there
         return True
 
+    def _try_later(self, passage: Passage) -> bool:
+        """Put ``passage`` back in the queue, unless this was its third try."""
+        tries = self._tries.get(passage.id, 0) + 1
+        self._tries[passage.id] = tries
+        if tries < 3:
+            self._queue.append(passage.id)
+        return tries < 3
+
     def _run(self) -> Iterator[Event]:
         yield self._pose_event()
         yield from self._explore_space(entry=None)
@@ -2565,20 +2573,14 @@ class Explorer:
                 # out in the open first if the way back got nowhere near its door.
                 if not self._approached and self.current is not None:
                     yield from self._escape(self.map.space(self.current))
-                tries = self._tries.get(passage.id, 0) + 1
-                self._tries[passage.id] = tries
-                if tries < 3:
-                    self._queue.append(passage.id)
+                if self._try_later(passage):
                     continue
             ok = reached and (yield from self._traverse(passage, forward=True))
             if not ok and reached and not self._approached:
                 # The robot got nowhere near the door (it is stuck, or lost): not this
                 # passage's fault. Back out into open space, and try it again later.
                 yield from self._escape(origin)
-                tries = self._tries.get(passage.id, 0) + 1
-                self._tries[passage.id] = tries
-                if tries < 3:
-                    self._queue.append(passage.id)
+                if self._try_later(passage):
                     continue
             if not ok:
                 self.map = self.map.with_passage(replace(passage, traversable=False))
