@@ -688,9 +688,6 @@ class Explorer:
     def _to_map(self, pose: Pose2) -> Pose2:
         return self._from_mapper @ pose
 
-    def _points_to_map(self, points: FloatArray) -> FloatArray:
-        return self._from_mapper.apply(points) if len(points) else points
-
     def corrected_pose(self) -> Pose2:
         """Where the mapper believes the robot is, in the map frame."""
         return self._to_map(self.estimate)
