@@ -39,8 +39,9 @@ Pixels are classified by their centres, in this order, each step overriding the 
    free space read back is the rectangle itself;
 4. each passage is cut free: a box ``width`` wide along its wall, reaching from its wall line
    through the wall band and, for an explored passage, across the gap to the destination
-   space and through that space's wall band (at most :data:`MAX_PASSAGE_REACH`); an
-   unexplored passage opens on unknown space.
+   space (at most :data:`MAX_PASSAGE_REACH`) and through that space's wall band, wherever
+   it lies (back inside the passage's own space when the two are closer than the band or
+   overlap); an unexplored passage opens on unknown space.
 
 Walls win over free space where two spaces overlap (what the robot saw as a wall stays one);
 the grid covers every rectangle and its walls plus ``margin`` on each side.
@@ -425,7 +426,9 @@ class RasterMap:
 
 
 def _entry(space: _Space, point: FloatArray, direction: FloatArray) -> float | None:
-    """Distance along ``direction`` from ``point`` to where the ray enters ``space`` [m]."""
+    """Signed distance along ``direction`` from ``point`` to where the line through it enters
+    ``space`` [m]: negative when ``point`` is already inside, that far past the side the line
+    came in by; None when the ray forward from ``point`` misses ``space``."""
     local_p = space.pose().inverse().apply(point).reshape(2)
     c, s = math.cos(space.theta), math.sin(space.theta)
     d = np.array([c * direction[0] + s * direction[1], -s * direction[0] + c * direction[1]])
@@ -439,7 +442,7 @@ def _entry(space: _Space, point: FloatArray, direction: FloatArray) -> float | N
         lo, hi = max(lo, min(t0, t1)), min(hi, max(t0, t1))
     if hi < max(lo, 0.0):
         return None
-    return max(lo, 0.0)
+    return lo
 
 
 def _outward(space: _Space, passage: _Passage) -> tuple[FloatArray, FloatArray]:
@@ -569,13 +572,16 @@ def rasterise_map(
         centre = to_frame.apply((p.x, p.y)).reshape(2)
         normal, tangent = _outward(origin, p)
         # From the passage's centre on the wall line: a little back into its space, out
-        # through its wall band and, when it leads somewhere, into the destination space.
+        # through its wall band and, when it leads somewhere, into the destination space,
+        # through that space's wall band too, which reaches back into this space where the
+        # two stand closer than a band's width apart or overlap.
         behind = res / 4
         ahead = thick + res / 4
         if p.to is not None and p.to in by_id:
             entry = _entry(by_id[p.to], centre, normal)
-            if entry is not None and entry <= MAX_PASSAGE_REACH:
+            if entry is not None and -MAX_PASSAGE_REACH <= entry <= MAX_PASSAGE_REACH:
                 ahead = max(ahead, entry + res / 4)
+                behind = max(behind, thick - entry + res / 4)
         mid = centre + normal * (ahead - behind) / 2
         half_across = (ahead + behind) / 2
         half_along = max(p.width, res) / 2

@@ -320,6 +320,57 @@ def test_explored_map_round_trip(tmp_path: Path, explored: dict[str, Any]) -> No
     )
 
 
+def _reachable(free: np.ndarray, start: tuple[int, int]) -> np.ndarray:
+    """The free pixels 4-connected to ``start`` (row, column)."""
+    seen = np.zeros_like(free)
+    seen[start] = True
+    while True:
+        grown = seen.copy()
+        grown[1:] |= seen[:-1]
+        grown[:-1] |= seen[1:]
+        grown[:, 1:] |= seen[:, :-1]
+        grown[:, :-1] |= seen[:, 1:]
+        grown &= free
+        if np.array_equal(grown, seen):
+            return seen
+        seen = grown
+
+
+@pytest.mark.parametrize("gap", [0.1, 0.06, 0.0, -0.05])
+def test_an_explored_door_is_open_however_close_its_two_rooms_stand(
+    tmp_path: Path, gap: float
+) -> None:
+    # Fitted rooms stand a wall's thickness apart, or closer, or overlap a little; each
+    # one's wall band then reaches into the other. The door between them stays open.
+    doc = {
+        "format": "roomgraph.map/1",
+        "rooms": [
+            {"id": 0, "x": 0.0, "y": 0.0, "width": 4.0, "height": 2.0, "theta": 0.0},
+            {"id": 1, "x": 0.0, "y": 2.5 + gap, "width": 4.0, "height": 3.0, "theta": 0.0},
+        ],
+        "passages": [
+            {"id": 0, "from": 0, "to": 1, "wall": "top", "offset": 0.5, "width": 0.9,
+             "x": 0.5, "y": 1.0},
+        ],
+    }  # fmt: skip
+    raster = rasterise_map(doc)
+    occ = load_occupancy(write_map_server(doc, tmp_path, name="door"))
+    assert np.array_equal(occ.data, raster.data)
+    # Straight through the door, from one room into the other: free all the way ...
+    for y in np.arange(0.5, 1.6 + gap, RES / 2):
+        for x in (0.2, 0.5, 0.8):
+            assert _cell_of(occ, (x, float(y))) == FREE, (x, y)
+    # ... and the wall either side of it still a wall.
+    assert _cell_of(occ, (-0.5, 1.0 + RES / 2)) == OCCUPIED
+    assert _cell_of(occ, (1.5, 1.0 + RES / 2)) == OCCUPIED
+    # One free region: each room's centre reaches the other's.
+    free = occ.data == FREE
+    j, i = (int(v) for v in np.floor(occ.to_cells([(0.0, 0.0)])[0]))
+    reach = _reachable(free, (i, j))
+    j, i = (int(v) for v in np.floor(occ.to_cells([(0.0, 2.5 + gap)])[0]))
+    assert reach[i, j]
+
+
 def test_empty_map_gives_one_unknown_pixel() -> None:
     doc = {**_map(), "rooms": [], "passages": []}
     raster = rasterise_map(doc)
