@@ -876,7 +876,7 @@ def write_report(
         "format": EVAL_FORMAT,
         "worlds": list(dict.fromkeys(worlds)),
         "seeds": seeds,
-        "max_events": max_events,
+        "max_events": ExploreOptions().max_events if max_events is None else max_events,
         "backend": backend,
         "fields": list(ROW_FIELDS),
         "timing_fields": list(TIMING_FIELDS),

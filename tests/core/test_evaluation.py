@@ -24,6 +24,7 @@ from core.evaluation import (
     pose_svg,
     run_one,
 )
+from core.explorer import ExploreOptions
 
 WORLDS = ["empty_room", "cluttered"]
 SEEDS = 2
@@ -196,6 +197,15 @@ def test_budget_is_passed_to_every_run(tmp_path: Path) -> None:
     row = report.runs[0].row
     assert row["events"] == 50 and row["finished"] is False and row["reason"] == "budget"
     assert "step budget 50 events" in (tmp_path / "report.md").read_text()
+    assert json.loads((tmp_path / "metrics.json").read_text())["max_events"] == 50
+
+
+def test_the_default_budget_is_written_down(tmp_path: Path) -> None:
+    # No budget given: every run had the default's, and the files say which it was.
+    evaluate(["empty_room"], seeds=1, workers=1, out_dir=tmp_path)
+    budget = ExploreOptions().max_events
+    assert json.loads((tmp_path / "metrics.json").read_text())["max_events"] == budget
+    assert f"step budget {budget} events" in (tmp_path / "report.md").read_text()
 
 
 @pytest.mark.parametrize(
