@@ -166,6 +166,12 @@ BENCHMARK_MIN_AREA = 4.0
 BENCHMARK_MIN_FILL = 0.9
 
 _REQUIRED = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
+#: Pixel sides a map may have [m]: finer than 5 mm no robot's room fits a sane image; coarser
+#: than 1 m a pixel is wider than a door.
+RESOLUTION_RANGE = (0.005, 1.0)
+#: Largest image read [pixels] (a 20 km² floor at 0.02 m), and farthest origin [m].
+MAX_IMAGE_PIXELS = 50_000_000
+MAX_ORIGIN = 1e6
 
 
 # --------------------------------------------------------------------------------------------
@@ -332,6 +338,17 @@ def _read_pixels(image: Path, path: Path, key: str) -> tuple[FloatArray, BoolArr
         raise _fail(path, f"{key}: no such image {image}")
     try:
         with Image.open(image) as opened:
+            width, height = opened.size
+    except (OSError, UnidentifiedImageError, ValueError, Image.DecompressionBombError) as exc:
+        raise _fail(path, f"{key}: cannot read image {image}: {exc}") from None
+    if width * height > MAX_IMAGE_PIXELS:
+        raise _fail(
+            path,
+            f"{key}: {image} is {width}×{height} pixels, more than {MAX_IMAGE_PIXELS:,} "
+            "(use a coarser map)",
+        )
+    try:
+        with Image.open(image) as opened:
             opened.load()
             im: Image.Image = opened
             if im.mode in ("P", "PA"):
@@ -340,7 +357,7 @@ def _read_pixels(image: Path, path: Path, key: str) -> tuple[FloatArray, BoolArr
                 im = opened.convert("L")
             pixels = np.asarray(im)
             mode = im.mode
-    except (OSError, UnidentifiedImageError, ValueError) as exc:
+    except (OSError, UnidentifiedImageError, ValueError, Image.DecompressionBombError) as exc:
         raise _fail(path, f"{key}: cannot read image {image}: {exc}") from None
     if pixels.ndim == 2 and mode in ("L", "I;16", "I;16B", "I;16L"):
         top = 255.0 if mode == "L" else 65535.0
@@ -384,6 +401,9 @@ def load_occupancy(yaml_path: str | os.PathLike[str]) -> OccupancyMap:
     resolution = _number(doc, "resolution", path)
     if resolution <= 0:
         raise _fail(path, f"resolution must be > 0, got {resolution!r}")
+    lo, hi = RESOLUTION_RANGE
+    if not lo <= resolution <= hi:
+        raise _fail(path, f"resolution must be in [{lo}, {hi}] m per pixel, got {resolution!r}")
     origin = doc["origin"]
     if (
         not isinstance(origin, list)
@@ -393,6 +413,15 @@ def load_occupancy(yaml_path: str | os.PathLike[str]) -> OccupancyMap:
     ):
         raise _fail(
             path, f"origin must be a list of three finite numbers [x, y, yaw], got {origin!r}"
+        )
+    if (
+        max(abs(float(origin[0])), abs(float(origin[1]))) > MAX_ORIGIN
+        or abs(float(origin[2])) > 2 * math.pi
+    ):
+        raise _fail(
+            path,
+            f"origin must lie within {MAX_ORIGIN:g} m of (0, 0) with a yaw within ±2π, "
+            f"got {origin!r}",
         )
     occ_t = _number(doc, "occupied_thresh", path)
     free_t = _number(doc, "free_thresh", path)
@@ -419,7 +448,7 @@ def load_occupancy(yaml_path: str | os.PathLike[str]) -> OccupancyMap:
         try:
             with Image.open(ground_truth) as im:
                 gt_size = im.size
-        except (OSError, UnidentifiedImageError) as exc:
+        except (OSError, UnidentifiedImageError, Image.DecompressionBombError) as exc:
             raise _fail(path, f"ground_truth: cannot read image {ground_truth}: {exc}") from None
         if gt_size != (data.shape[1], data.shape[0]):
             raise _fail(

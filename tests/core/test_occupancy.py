@@ -416,6 +416,9 @@ def _yaml(tmp_path: Path, text: str) -> Path:
     _write_map(tmp_path, grid, truth=truth)
     Image.fromarray(np.zeros((3, 3), dtype=np.uint8), "L").save(tmp_path / "small.png")
     (tmp_path / "junk.pgm").write_text("not an image", encoding="utf-8")
+    # A header claiming 10^10 pixels over a few bytes of data.
+    (tmp_path / "huge.pgm").write_bytes(b"P5\n100000 100000\n255\n" + bytes(20))
+    (tmp_path / "big.pgm").write_bytes(b"P5\n8000 8000\n255\n" + bytes(20))
     path = tmp_path / "bad.yaml"
     path.write_text(text, encoding="utf-8")
     return path
@@ -434,6 +437,11 @@ GOOD += "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
         (GOOD.replace("0.1", "fine"), "resolution must be a number"),
         (GOOD.replace("0.1", "0"), "resolution must be > 0"),
         (GOOD.replace("0.1", "-0.05"), "resolution must be > 0"),
+        (GOOD.replace("0.1", "100"), r"resolution must be in \[0.005, 1.0\] m per pixel"),
+        (GOOD.replace("0.1", "1e300"), "resolution must be in"),
+        (GOOD.replace("0.1", "0.001"), "resolution must be in"),
+        (GOOD.replace("[0, 0, 0]", "[1e300, 1e300, 0]"), "origin must lie within"),
+        (GOOD.replace("[0, 0, 0]", "[0, 0, 1e300]"), "origin must lie within"),
         (GOOD.replace("[0, 0, 0]", "[0, 0]"), "origin must be"),
         (GOOD.replace("[0, 0, 0]", "[0, .nan, 0]"), "origin must be"),
         (GOOD.replace("negate: 0", "negate: 2"), "negate"),
@@ -442,6 +450,8 @@ GOOD += "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
         (GOOD + "mode: fancy\n", "mode must be one of"),
         (GOOD.replace("m.pgm", "missing.pgm"), "image: no such image"),
         (GOOD.replace("m.pgm", "junk.pgm"), "image: cannot read image"),
+        (GOOD.replace("m.pgm", "huge.pgm"), "image: cannot read image|more than"),
+        (GOOD.replace("m.pgm", "big.pgm"), "is 8000×8000 pixels, more than 50,000,000"),
         (GOOD.replace("m.pgm", "[1, 2]"), "image must be a file name"),
         (GOOD + "ground_truth: nothing.png\n", "ground_truth: no such image"),
         (GOOD + "ground_truth: small.png\n", "ground_truth: small.png is 3×3 pixels"),
