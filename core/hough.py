@@ -59,6 +59,11 @@ class FlatAccumulatorError(ValueError):
     """No rectangle stands out in the points within :data:`SCORE_BUDGET` scored outlines."""
 
 
+#: Cell sizes a grid may have [m], and the largest size or step it may search [m].
+CELL_RANGE = (1e-4, 1e3)
+MAX_EXTENT = 1e5
+
+
 def _cells(value: float, cell: float, name: str) -> int:
     """``value`` as a whole number of cells, or a ValueError naming the field."""
     ratio = value / cell
@@ -126,6 +131,12 @@ class HoughGrid:
                 raise ValueError(f"{name} must be a number, got {value!r}")
             if not math.isfinite(value) or value <= 0:
                 raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+            if name != "cell" and not name.startswith("theta") and value > MAX_EXTENT:
+                raise ValueError(f"{name} must be at most {MAX_EXTENT:g} m, got {value!r}")
+        if not CELL_RANGE[0] <= self.cell <= CELL_RANGE[1]:
+            raise ValueError(
+                f"cell must be in [{CELL_RANGE[0]:g}, {CELL_RANGE[1]:g}] m, got {self.cell!r}"
+            )
         if isinstance(self.band, bool) or not isinstance(self.band, int) or self.band < 0:
             raise ValueError(f"band must be a whole number of cells >= 0, got {self.band!r}")
         n_theta = round(self.theta_max_deg / self.theta_step_deg)
@@ -208,6 +219,7 @@ class HoughGrid:
         band: int = 0,
         min_size: float | None = None,
         max_size: float | None = None,
+        theta_max_deg: float = 90.0,
     ) -> HoughGrid:
         """A grid whose sizes run from a few cells up to the extent of ``points``.
 
@@ -217,25 +229,35 @@ class HoughGrid:
         cell : float
             Cell size [m].
         theta_step_deg : float
-            Orientation step [deg]; θ spans 90°.
+            Orientation step [deg].
         band : int
             Side tolerance in cells.
         min_size, max_size : float, optional
             Size range [m]; default from 4 cells up to the points' diameter plus a cell.
+        theta_max_deg : float
+            Orientation span [deg] (90: every rectangle once).
         """
         if not (isinstance(cell, int | float) and math.isfinite(cell) and cell > 0):
             raise ValueError(f"cell must be a positive finite number, got {cell!r}")
+        if not CELL_RANGE[0] <= cell <= CELL_RANGE[1]:
+            raise ValueError(
+                f"cell must be in [{CELL_RANGE[0]:g}, {CELL_RANGE[1]:g}] m, got {cell!r}"
+            )
         pts = as_points(points, minimum=1)
         extent = float(np.max(np.ptp(pts, axis=0))) if len(pts) > 1 else 0.0
         diameter = float(np.hypot(*np.ptp(pts, axis=0))) if len(pts) > 1 else 0.0
         lo = 4 * cell if min_size is None else min_size
         hi = max(diameter, extent) + cell if max_size is None else max_size
+        for name, size in (("min_size", lo), ("max_size", hi)):
+            if not (math.isfinite(size) and 0 < size <= MAX_EXTENT):
+                what = "the points span" if max_size is None and name == "max_size" else name
+                raise ValueError(f"{what} {size:.6g} m: sizes must be in (0, {MAX_EXTENT:g}] m")
         lo_c = max(1, round(lo / cell))
         hi_c = max(lo_c, math.ceil(hi / cell))
         return cls(
             cell=cell,
             theta_step_deg=theta_step_deg,
-            theta_max_deg=90.0,
+            theta_max_deg=theta_max_deg,
             width_min=lo_c * cell,
             width_max=hi_c * cell,
             height_min=lo_c * cell,
@@ -272,7 +294,13 @@ def grid_for(
         "height_max": height_max,
     }
     if any(v is None for v in limits.values()):
-        auto = HoughGrid.for_points(points, cell=cell, theta_step_deg=theta_step_deg, band=band)
+        auto = HoughGrid.for_points(
+            points,
+            cell=cell,
+            theta_step_deg=theta_step_deg,
+            band=band,
+            theta_max_deg=theta_max_deg,
+        )
         limits = {k: getattr(auto, k) if v is None else v for k, v in limits.items()}
     return HoughGrid(
         cell=cell,

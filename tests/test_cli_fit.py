@@ -51,6 +51,19 @@ def test_fit_prints_the_rectangle(tmp_path: Path, capsys: pytest.CaptureFixture[
         ("0,0\n1,0\n1,1\n0,1\n", ["--cell", "abc"], "invalid float value"),
         ("0,0\n1,0\n1,nan\n0,1\n", [], r":3: x,y must be finite"),
         ("0,0\n2,0\n2,2\n0,2\n", ["--cell", "0.1", "--band", "30"], "--band 30 cells reaches"),
+        # Values the search could not size or allocate: refused, as the HTTP API refuses them.
+        ("0,0\n1,0\n1,1\n0,1\n", ["--cell", "5e-324"], r"cell must be in \[0.0001, 1000\]"),
+        ("0,0\n1,0\n1,1\n0,1\n", ["--cell", "1e308"], "cell must be in"),
+        ("0,0\n1,0\n1,1\n0,1\n", ["--width-max", "1e308"], "width_max must be at most"),
+        ("0,0\n1,0\n1,1\n0,1\n", ["--width-step", "1e308"], "width_step must be at most"),
+        ("0,0\n1,0\n1,1\n0,1\n", ["--height-step", "1e20"], "height_step must be at most"),
+        ("0,0\n1e300,0\n1,1\n0,1\n", [], "the points span 1e[+]300 m"),
+        # The span given is the one named.
+        (
+            "0,0\n1,0\n1,1\n0,1\n",
+            ["--theta-max", "0.001", "--theta-step", "360"],
+            "theta_max_deg=0.001 is less than half a step",
+        ),
     ],
 )
 def test_bad_input_is_one_sentence_and_status_2(
