@@ -610,11 +610,17 @@ def _run_tasks(
                 done(index, RunResult.from_payload(worlds[index], task[1], payload))
             return "this process"
         context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=size, mp_context=context) as pool:
+        pool = ProcessPoolExecutor(max_workers=size, mp_context=context)
+        try:
             futures: dict[Future[dict[str, Any]], int] = {
                 pool.submit(run_one, *task): k for k, task in enumerate(tasks)
             }
             _collect(futures, as_completed(futures), tasks, worlds, done)
+        except BaseException:
+            # Interrupted (Ctrl-C) or failed: the runs not started are dropped, not waited for.
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True)
         return f"a process pool ({size} workers)"
     if not isinstance(cluster, str) or not cluster.strip():
         raise ValueError(f"cluster must be a scheduler address or 'local', got {cluster!r}")

@@ -14,6 +14,7 @@ import json
 import math
 import os
 import socket
+import sqlite3
 import sys
 import time
 from collections.abc import Sequence
@@ -31,6 +32,8 @@ from core.scenario import Scenario, load_scenario
 from server.eval_cli import add_eval_parser
 
 EXIT_BAD_INPUT = 2
+#: Stopped by Ctrl-C (SIGINT), as a shell reports it: 128 + the signal's number.
+EXIT_INTERRUPTED = 130
 
 
 class UsageError(Exception):
@@ -206,6 +209,20 @@ def _check_db(db: Path) -> None:
         raise UsageError(f"serve: --db {db}: cannot make its folder: {exc.strerror}") from None
     if not os.access(db.parent, os.W_OK | os.X_OK) or (db.exists() and not os.access(db, os.W_OK)):
         raise UsageError(f"serve: --db {db}: not writable")
+    if db.exists():
+        # Read only, so that a file that is some other database is left as it was.
+        try:
+            con = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True)
+            try:
+                names = "SELECT name FROM sqlite_master WHERE type = 'table'"
+                if "plans" in {row[0] for row in con.execute(names)}:
+                    con.execute(
+                        "SELECT id, name, body, revision, created, updated FROM plans LIMIT 1"
+                    ).fetchall()
+            finally:
+                con.close()
+        except sqlite3.Error as exc:
+            raise UsageError(f"serve: --db {db}: not a roomgraph plan database ({exc})") from None
 
 
 def _check_ports(host: str, port: int, viewer_port: int) -> None:
@@ -304,6 +321,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         # The reader went away (``| head``): nothing more to say, and nothing to flush at exit.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
+    except KeyboardInterrupt:
+        sys.stderr.write("roomgraph: interrupted\n")
+        return EXIT_INTERRUPTED
     return status
 
 

@@ -6,6 +6,8 @@ import argparse
 import csv
 import io
 import json
+import signal
+import subprocess
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -154,3 +156,29 @@ def test_eval_runs_a_world_named_twice_once_and_fails_when_every_run_fails(
     assert main(["eval", str(tmp_path / "absent.json"), *args]) == 1
     err = capsys.readouterr().err
     assert "1 failed" in err and (out / "report.md").is_file()
+
+
+def test_ctrl_c_stops_a_batch_at_once_without_a_traceback_or_a_report(tmp_path: Path) -> None:
+    # SIGINT to the command alone (a terminal's Ctrl-C reaches its workers too): the runs
+    # not started are dropped, the running ones finish, nothing is written, status 130.
+    out = tmp_path / "report"
+    command = [sys.executable, "-m", "server.cli", "eval", "large_floor", "--seeds", "6"]
+    proc = subprocess.Popen(
+        [*command, "--workers", "2", "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=Path(__file__).resolve().parents[1],
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    assert proc.stderr is not None
+    first = proc.stderr.readline()  # the first run done: the pool is up and busy
+    assert first.startswith("[1/6]"), first
+    proc.send_signal(signal.SIGINT)
+    _, rest = proc.communicate(timeout=120)
+    assert proc.returncode == 130
+    assert rest.strip().splitlines()[-1] == "roomgraph: interrupted"
+    assert "Traceback" not in rest
+    done = [line for line in rest.splitlines() if line.startswith("[")]
+    assert len(done) < 5  # of the six runs, at most the two running ones finished
+    assert not out.exists()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import socket
+import sqlite3
 from pathlib import Path
 
 import pytest
@@ -49,3 +50,24 @@ def test_a_database_path_that_cannot_be_one_is_refused(
     assert main(["serve", "--db", str(blocker / "plans.sqlite3")]) == 2
     assert "cannot make its folder" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+def test_a_file_that_is_no_plan_database_is_refused_and_left_as_it_was(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    garbage = tmp_path / "garbage.db"
+    garbage.write_bytes(bytes(range(256)) * 4)
+    assert main(["serve", "--db", str(garbage)]) == 2
+    err = capsys.readouterr().err
+    assert "not a roomgraph plan database (file is not a database)" in err
+    assert "Traceback" not in err and err.count("\n") == 1
+    # Some other program's database, with a table of the same name.
+    other = tmp_path / "other.db"
+    with sqlite3.connect(other) as con:
+        con.execute("CREATE TABLE plans (a INTEGER)")
+    before = other.read_bytes()
+    assert main(["serve", "--db", str(other)]) == 2
+    err = capsys.readouterr().err
+    assert "not a roomgraph plan database (no such column: id)" in err
+    assert other.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["garbage.db", "other.db"]
