@@ -392,9 +392,12 @@ def load_occupancy(yaml_path: str | os.PathLike[str]) -> OccupancyMap:
     ------
     ValueError
         The message starts with the file's path and names the key at fault: a missing file,
-        bad YAML, a missing key, a wrong type, a non-positive ``resolution``, thresholds outside
-        [0, 1] or with ``free_thresh > occupied_thresh``, an unknown ``mode``, an unreadable
-        image, or a ``ground_truth`` image of another size.
+        bad YAML, a missing key, a wrong type, a ``resolution`` outside
+        :data:`RESOLUTION_RANGE`, an ``origin`` farther than :data:`MAX_ORIGIN` or turned
+        more than a full turn, thresholds outside [0, 1] or with
+        ``free_thresh > occupied_thresh``, an unknown ``mode``, an unreadable image or one of
+        more than :data:`MAX_IMAGE_PIXELS` pixels, or a ``ground_truth`` image of another
+        size.
     """
     path = Path(yaml_path)
     doc = _read_yaml(path)
