@@ -45,6 +45,7 @@ import numpy as np
 import numpy.typing as npt
 
 from core.geometry import BoolArray, FloatArray, Pose2, box_corners, wrap_angle
+from core.validate import read_limited
 
 FORMAT = "roomgraph.floorplan/1"
 #: Widest gap between the walls of two rooms a door joins (a wall's thickness) [m].
@@ -1061,7 +1062,7 @@ def load_plan(path: str | os.PathLike[str]) -> FloorPlan:
     """
     p = Path(path)
     try:
-        raw = p.read_bytes()
+        raw = read_limited(p)
     except OSError as exc:
         raise PlanError([f"$: cannot read the file: {exc.strerror or exc}"], str(p)) from None
     return parse_plan_json(raw, source=str(p))

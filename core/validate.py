@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -38,3 +39,29 @@ def finite_number(value: object, name: str) -> float:
     if not math.isfinite(out):
         raise ValueError(f"{name} must be finite, got {out!r}")
     return out
+
+
+#: Largest input file read whole [bytes]: plans and point lists are far smaller, and a device
+#: such as ``/dev/zero`` never ends.
+MAX_INPUT_BYTES = 256 * 2**20
+
+
+class TooLargeError(OSError):
+    """An input file holds more than :data:`MAX_INPUT_BYTES`."""
+
+
+def read_limited(path: str | os.PathLike[str], limit: int = MAX_INPUT_BYTES) -> bytes:
+    """The bytes of ``path``, read up to ``limit`` of them.
+
+    Raises
+    ------
+    TooLargeError
+        The file (or the device or pipe it is) holds more than ``limit`` bytes.
+    OSError
+        It cannot be opened or read.
+    """
+    with open(path, "rb") as fh:
+        data = fh.read(limit + 1)
+    if len(data) > limit:
+        raise TooLargeError(f"more than {limit // 2**20} MiB: not a file roomgraph reads")
+    return data

@@ -29,6 +29,7 @@ from core.hough import fit_rectangle, grid_for
 from core.metrics import score_map
 from core.robot import ROBOT_RADIUS
 from core.scenario import Scenario, load_scenario
+from core.validate import TooLargeError, read_limited
 from server.eval_cli import add_eval_parser
 
 EXIT_BAD_INPUT = 2
@@ -54,7 +55,9 @@ def read_points_csv(path: Path) -> npt.NDArray[np.float64]:
         The file cannot be read, a row does not hold two numbers, or it holds no point.
     """
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_limited(path).decode("utf-8")
+    except TooLargeError as exc:
+        raise UsageError(f"cannot read {path}: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise UsageError(f"cannot read {path}: {exc}") from None
     rows: list[tuple[float, float]] = []

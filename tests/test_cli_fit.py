@@ -93,3 +93,13 @@ def test_version_and_help_speak_plainly(capsys: pytest.CaptureFixture[str]) -> N
         main(["--help"])
     out = capsys.readouterr().out
     assert "SLAM with sonar" in out and "``" not in out and "SPEC" not in out
+
+
+@pytest.mark.skipif(not Path("/dev/zero").exists(), reason="no /dev/zero here")
+@pytest.mark.parametrize("command", ["fit", "explore"])
+def test_a_device_that_never_ends_is_refused_not_read_forever(
+    capsys: pytest.CaptureFixture[str], command: str
+) -> None:
+    assert main([command, "/dev/zero"]) == 2
+    err = capsys.readouterr().err
+    assert "cannot read" in err and "more than 256 MiB" in err and "Traceback" not in err
