@@ -70,6 +70,7 @@ References
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import functools
@@ -822,6 +823,37 @@ def _metrics_csv(runs: Sequence[RunResult]) -> str:
     return buf.getvalue()
 
 
+def _write_all(out: Path, figures_dir: Path, pending: Sequence[tuple[Path, bytes]]) -> None:
+    """Write every file of a report, or none: a failure puts back what was there before (and
+    removes the folders made for it). Figures of earlier reports in the folder that this one
+    does not have are removed once every file is written."""
+    made = [d for d in (out, figures_dir) if not d.exists()]
+    before = {path: path.read_bytes() if path.is_file() else None for path, _ in pending}
+    written: list[Path] = []
+    try:
+        figures_dir.mkdir(parents=True, exist_ok=True)
+        for path, data in pending:
+            write_atomic(path, data)
+            written.append(path)
+    except BaseException:
+        for path in reversed(written):
+            old = before[path]
+            with contextlib.suppress(OSError):
+                if old is None:
+                    path.unlink()
+                else:
+                    write_atomic(path, old)
+        for folder in reversed(made):
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        raise
+    keep = {path.name for path, _ in pending}
+    for stale in figures_dir.glob("*.svg"):
+        if stale.name not in keep and stale.name.endswith(("_map.svg", "_pose.svg")):
+            with contextlib.suppress(OSError):
+                stale.unlink()
+
+
 def write_report(
     runs: Sequence[RunResult],
     worlds: Sequence[str],
@@ -841,7 +873,9 @@ def write_report(
         The worlds in the report's order (each run's ``world`` is one of them).
     seeds : int
     out_dir : str or path-like
-        Created if missing; the files in it are replaced atomically.
+        Created if missing. The report's files in it are replaced all together or not at
+        all (a failure puts back what was there); figures of an earlier report that this
+        one has not are removed.
     backend, max_events
         Reported as given.
 
@@ -851,10 +885,9 @@ def write_report(
     """
     out = Path(out_dir)
     figures_dir = out / "figures"
-    figures_dir.mkdir(parents=True, exist_ok=True)
     taken: set[str] = set()
     summaries: list[WorldSummary] = []
-    files: list[Path] = []
+    pending: list[tuple[Path, bytes]] = []  # every file, made before any is written
     for world in dict.fromkeys(worlds):
         mine = tuple(sorted((r for r in runs if r.world == world), key=lambda r: r.seed))
         ok = [r for r in mine if r.ok]
@@ -864,17 +897,13 @@ def write_report(
         first = ok[0] if ok else None
         if first is not None and first.scene is not None and first.map is not None:
             svg = map_svg(first.map, first.scene, title=f"{name} — seed {first.seed}")
-            path = figures_dir / f"{slug}_map.svg"
-            write_atomic(path, svg.encode("utf-8"))
-            files.append(path)
-            figs.append(f"figures/{path.name}")
+            pending.append((figures_dir / f"{slug}_map.svg", svg.encode("utf-8")))
+            figs.append(f"figures/{slug}_map.svg")
         curves = [(r.seed, r.curve) for r in ok if r.curve is not None]
         if curves:
             svg = pose_svg(curves, title=f"{name}: position error against distance")
-            path = figures_dir / f"{slug}_pose.svg"
-            write_atomic(path, svg.encode("utf-8"))
-            files.append(path)
-            figs.append(f"figures/{path.name}")
+            pending.append((figures_dir / f"{slug}_pose.svg", svg.encode("utf-8")))
+            figs.append(f"figures/{slug}_pose.svg")
         summaries.append(WorldSummary(world, name, slug, mine, _means(mine), tuple(figs)))
     ordered = tuple(r for s in summaries for r in s.runs)
     md = _report_md(summaries, seeds, backend, max_events)
@@ -894,9 +923,9 @@ def write_report(
         ("metrics.csv", _metrics_csv(ordered)),
         ("metrics.json", json.dumps(doc, indent=1, allow_nan=False) + "\n"),
     ):
-        path = out / name
-        write_atomic(path, text.encode("utf-8"))
-        files.append(path)
+        pending.append((out / name, text.encode("utf-8")))
+    _write_all(out, figures_dir, pending)
+    files = [path for path, _ in pending]
     return Report(out, ordered, tuple(summaries), seeds, max_events, backend, tuple(files))
 
 

@@ -303,3 +303,34 @@ def test_occupancy_world_without_ground_truth_scores_the_pose_only(tmp_path: Pat
     assert row["status"] == "ok", row["error"]
     assert row["truth"] == "none" and row["truth_rooms"] is None and row["room_recall"] is None
     assert row["final_pose_error_corrected_m"] is not None
+
+
+def _contents(folder: Path) -> dict[str, bytes]:
+    return {
+        str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()
+    }
+
+
+def test_a_report_that_cannot_be_written_whole_leaves_the_last_one_as_it_was(
+    tmp_path: Path,
+) -> None:
+    out = tmp_path / "out"
+    evaluate(["empty_room"], seeds=1, workers=1, out_dir=out)
+    last = _contents(out)
+    assert "figures/empty_room_pose.svg" in last
+    # metrics.json turned into a folder: the next report fails at its last file.
+    (out / "metrics.json").unlink()
+    (out / "metrics.json").mkdir()
+    del last["metrics.json"]
+    with pytest.raises(OSError):
+        evaluate(["cluttered"], seeds=1, workers=1, out_dir=out)
+    assert _contents(out) == last  # no new figure, report.md and metrics.csv as they were
+
+
+def test_a_report_replaces_the_figures_of_the_last(tmp_path: Path) -> None:
+    evaluate(["empty_room"], seeds=1, workers=1, out_dir=tmp_path)
+    (tmp_path / "notes.txt").write_text("mine")
+    evaluate(["cluttered"], seeds=1, workers=1, out_dir=tmp_path)
+    figures = sorted(p.name for p in (tmp_path / "figures").iterdir())
+    assert figures == ["cluttered_map.svg", "cluttered_pose.svg"]
+    assert (tmp_path / "notes.txt").read_text() == "mine"  # not the report's: left alone
