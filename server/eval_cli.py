@@ -10,8 +10,9 @@ local process pool of K workers (default: one per CPU), or with ``--cluster`` to
 scheduler (``tcp://host:8786``; ``local`` starts a local Dask cluster of K workers). DIR
 (default ``roomgraph-eval``) receives ``report.md``, ``metrics.csv``, ``metrics.json`` and
 ``figures/`` (:mod:`core.evaluation`). Progress goes to stderr: a bar redrawn in place when
-stderr is a terminal, otherwise one line per finished run; then one summary line. A world
-that cannot be loaded is an error row in the report, not a failure of the command.
+stderr is a terminal, otherwise one line per finished run; then one summary line. A WORLD
+that is neither a file nor a built-in plan is refused before anything runs (status 2); a
+file that does not load is an error row in the report, not a failure of the command.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from core.evaluation import MAX_SEEDS, RunResult, evaluate
+from core.floorplan import builtin_names
 
 #: Width of the progress bar, in characters between the brackets.
 BAR_WIDTH = 30
@@ -88,6 +90,14 @@ def run_eval(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} exists and is not a folder")
     worlds = list(dict.fromkeys(args.world))  # a world named twice is run once
+    # A name that is no world at all is a mistyped argument: said now, nothing run. A world
+    # that is there but does not load is a row of the report, and the batch goes on.
+    missing = [w for w in worlds if w not in builtin_names() and not Path(w).is_file()]
+    if missing:
+        raise ValueError(
+            f"no such world: {', '.join(missing)} (neither a file nor a built-in plan: "
+            f"{', '.join(builtin_names())})"
+        )
     if len(worlds) < len(args.world):
         sys.stderr.write("roomgraph: eval: a world named more than once is run once\n")
     # The report's folder is made (and shown writable) before the runs, not after them.

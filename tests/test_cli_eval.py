@@ -34,8 +34,10 @@ def main(argv: Sequence[str]) -> int:
 
 def test_eval_writes_the_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "report"
+    broken = tmp_path / "broken.json"  # there, but no plan: its runs are error rows
+    broken.write_text("{")
     status = main(
-        ["eval", "empty_room", "missing.json", "--seeds", "2", "--workers", "1", "--out", str(out)]
+        ["eval", "empty_room", str(broken), "--seeds", "2", "--workers", "1", "--out", str(out)]
     )
     assert status == 0
     assert {p.name for p in out.iterdir()} == {
@@ -52,16 +54,16 @@ def test_eval_writes_the_report(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert [(r["world"], r["seed"], r["status"]) for r in rows] == [
         ("empty_room", "0", "ok"),
         ("empty_room", "1", "ok"),
-        ("missing.json", "0", "error"),
-        ("missing.json", "1", "error"),
+        (str(broken), "0", "error"),
+        (str(broken), "1", "error"),
     ]
     assert json.loads((out / "metrics.json").read_text())["seeds"] == 2
     err = capsys.readouterr().err.splitlines()
     # Not a terminal: one line per finished run, then the summary.
     assert len(err) == 5
     assert err[0].startswith("[1/4] empty_room seed 0: ok, ")
-    refused = "error: missing.json: no such file"
-    assert any("missing seed" in line and refused in line for line in err)
+    refused = f"error: {broken}"
+    assert any("broken seed" in line and refused in line for line in err)
     assert err[-1].startswith("4 runs of 2 world(s) on this process, 2 failed; report in ")
 
 
@@ -153,9 +155,23 @@ def test_eval_runs_a_world_named_twice_once_and_fails_when_every_run_fails(
     assert main(["eval", "empty_room", "empty_room", *args]) == 0
     err = capsys.readouterr().err
     assert "run once" in err and "1 runs of 1 world(s)" in err
-    assert main(["eval", str(tmp_path / "absent.json"), *args]) == 1
+    broken = tmp_path / "broken.json"
+    broken.write_text("{")
+    assert main(["eval", str(broken), *args]) == 1
     err = capsys.readouterr().err
     assert "1 failed" in err and (out / "report.md").is_file()
+
+
+def test_eval_refuses_a_world_that_is_not_there_before_running_anything(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "r"
+    absent = str(tmp_path / "absent.json")
+    argv = ["eval", "empty_room", absent, "nosuch", "--seeds", "1", "--out", str(out)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert f"no such world: {absent}, nosuch (neither a file nor a built-in plan" in err
+    assert err.count("\n") == 1 and not out.exists()
 
 
 def test_ctrl_c_stops_a_batch_at_once_without_a_traceback_or_a_report(tmp_path: Path) -> None:
