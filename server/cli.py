@@ -13,6 +13,7 @@ import importlib.metadata
 import json
 import math
 import os
+import re
 import socket
 import sqlite3
 import sys
@@ -29,7 +30,7 @@ from core.hough import fit_rectangle, grid_for
 from core.metrics import score_map
 from core.robot import ROBOT_RADIUS
 from core.scenario import Scenario, load_scenario
-from core.validate import TooLargeError, read_limited
+from core.validate import read_limited
 from server.eval_cli import add_eval_parser
 
 EXIT_BAD_INPUT = 2
@@ -46,18 +47,24 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
+#: A decimal number as a CSV cell holds one (no ``1_0``, ``0x1`` or ``nan``).
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+#: A header cell: a column's name.
+_NAME = re.compile(r"[A-Za-z_][\w .\[\]()-]*")
+
+
 def read_points_csv(path: Path) -> npt.NDArray[np.float64]:
-    """Points from a CSV of ``x,y`` rows [m]; a header row of names is skipped.
+    """Points from a CSV of ``x,y`` rows [m]; a first row of column names is skipped, and
+    so are blank rows and rows starting with ``#``.
 
     Raises
     ------
     UsageError
-        The file cannot be read, a row does not hold two numbers, or it holds no point.
+        The file cannot be read, a row does not hold two decimal numbers (and nothing
+        more), or it holds no point.
     """
     try:
         text = read_limited(path).decode("utf-8")
-    except TooLargeError as exc:
-        raise UsageError(f"cannot read {path}: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise UsageError(f"cannot read {path}: {exc}") from None
     rows: list[tuple[float, float]] = []
@@ -65,14 +72,17 @@ def read_points_csv(path: Path) -> npt.NDArray[np.float64]:
         cells = [c.strip() for c in row]
         if not any(cells) or cells[0].startswith("#"):
             continue
-        if len(cells) < 2:
+        while cells and not cells[-1]:
+            cells.pop()  # a trailing comma
+        if len(cells) != 2:
             raise UsageError(f"{path}:{number}: expected two columns x,y, got {row!r}")
-        try:
-            x, y = float(cells[0]), float(cells[1])
-        except ValueError:
-            if not rows and number == 1:  # a header
-                continue
-            raise UsageError(f"{path}:{number}: x,y must be numbers, got {row!r}") from None
+        if number == 1 and not rows and all(_NAME.fullmatch(c) for c in cells):
+            continue  # a header
+        if not all(_NUMBER.fullmatch(c) for c in cells):
+            if any(c.lower() in ("nan", "inf", "-inf", "+inf", "infinity") for c in cells):
+                raise UsageError(f"{path}:{number}: x,y must be finite, got {row!r}")
+            raise UsageError(f"{path}:{number}: x,y must be numbers, got {row!r}")
+        x, y = float(cells[0]), float(cells[1])
         if not (math.isfinite(x) and math.isfinite(y)):
             raise UsageError(f"{path}:{number}: x,y must be finite, got {row!r}")
         rows.append((x, y))

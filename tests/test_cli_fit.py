@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.cli import main
+from server.cli import main, read_points_csv
 
 
 def _write_square(path: Path) -> None:
@@ -51,6 +51,12 @@ def test_fit_prints_the_rectangle(tmp_path: Path, capsys: pytest.CaptureFixture[
         ("0,0\n1,0\n1,1\n0,1\n", ["--cell", "abc"], "invalid float value"),
         ("0,0\n1,0\n1,nan\n0,1\n", [], r":3: x,y must be finite"),
         ("0,0\n2,0\n2,2\n0,2\n", ["--cell", "0.1", "--band", "30"], "--band 30 cells reaches"),
+        # Nothing is read other than it is written: no column dropped, no digit grouping, no
+        # first row taken for a header unless it is names.
+        ("0,0\n1,0,7\n1,1\n0,1\n", [], ":2: expected two columns"),
+        ("0,0\n1_0,0\n1,1\n0,1\n", [], ":2: x,y must be numbers"),
+        ("0x1,2\n1,0\n1,1\n0,1\n", [], ":1: x,y must be numbers"),
+        ("0\x00,2\n1,0\n1,1\n0,1\n", [], ":1: x,y must be numbers"),
         # Values the search could not size or allocate: refused, as the HTTP API refuses them.
         ("0,0\n1,0\n1,1\n0,1\n", ["--cell", "5e-324"], r"cell must be in \[0.0001, 1000\]"),
         ("0,0\n1,0\n1,1\n0,1\n", ["--cell", "1e308"], "cell must be in"),
@@ -103,3 +109,10 @@ def test_a_device_that_never_ends_is_refused_not_read_forever(
     assert main([command, "/dev/zero"]) == 2
     err = capsys.readouterr().err
     assert "cannot read" in err and "more than 256 MiB" in err and "Traceback" not in err
+
+
+def test_points_are_read_as_written(tmp_path: Path) -> None:
+    path = tmp_path / "p.csv"
+    path.write_text("X [m],Y [m]\n# a comment\n\n1.5,-2\n+.5,3e-1,\n-1E2, 7 \n")
+    points = read_points_csv(path)
+    assert points.tolist() == [[1.5, -2.0], [0.5, 0.3], [-100.0, 7.0]]
