@@ -295,11 +295,25 @@ def _number(doc: Mapping[str, Any], key: str, path: Path) -> float:
 
 
 class _MapYamlLoader(yaml.SafeLoader):
-    """PyYAML's safe loader, reading ``5e-2`` and ``1e3`` as numbers.
+    """PyYAML's safe loader, reading ``5e-2`` and ``1e3`` as numbers, and refusing a key
+    given twice in one mapping.
 
     YAML 1.1 wants a dot in a float, so PyYAML takes an exponent without one for a string;
-    ``map_server`` (yaml-cpp) reads it as the number it looks like, and so does this.
+    ``map_server`` (yaml-cpp) reads it as the number it looks like, and so does this. PyYAML
+    keeps the last of two equal keys without a word; which one a reader takes is anyone's
+    guess, so such a file is refused, as a JSON plan with a duplicate key is.
     """
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if isinstance(key, str | int | float | bool) and key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"the key {key!r} is given twice", key_node.start_mark
+                )
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
 
 _MapYamlLoader.add_implicit_resolver(

@@ -448,6 +448,7 @@ GOOD += "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
         (GOOD.replace("0.65", "1.5"), "occupied_thresh must be in"),
         (GOOD.replace("0.196", "0.9"), "free_thresh .* must not exceed"),
         (GOOD + "mode: fancy\n", "mode must be one of"),
+        (GOOD + "resolution: 0.05\n", "not a readable YAML.*the key 'resolution' is given twice"),
         (GOOD.replace("m.pgm", "missing.pgm"), "image: no such image"),
         (GOOD.replace("m.pgm", "junk.pgm"), "image: cannot read image"),
         (GOOD.replace("m.pgm", "huge.pgm"), "image: cannot read image|more than"),
