@@ -119,6 +119,19 @@ async def _value_error(request: Request, exc: Exception) -> JSONResponse:
 
 async def _http_error(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, StarletteHTTPException)
+    cause = exc.__cause__
+    if exc.status_code == 400 and isinstance(cause, UnicodeDecodeError):
+        detail = f"the body is not UTF-8 text: {cause.reason} at byte {cause.start}"
+        return _json(400, ErrorOut(detail=detail))
+    if exc.status_code == 400 and isinstance(cause, RecursionError | ValueError):
+        # JSON the parser gives up on: nested too deep, or an integer of thousands of digits.
+        if isinstance(cause, RecursionError):
+            what = "it is nested too deeply"
+        elif "integer string conversion" in str(cause):
+            what = "a number in it has more than 4300 digits"
+        else:
+            what = str(cause)
+        return _json(422, ErrorOut(detail=f"the body is JSON this service cannot read: {what}"))
     headers = dict(exc.headers) if exc.headers else {}
     if exc.status_code == 405:
         # Starlette names only the methods of the first route on the path; list them all.

@@ -137,12 +137,15 @@ def test_small_chunked_bodies_pass(small_body_client: TestClient) -> None:
         (b"[]", 422),
         (b"null", 422),
         (b'"points"', 422),
+        (b'{"points": ' + b"9" * 5001 + b"}", 422),  # past Python's 4300-digit integer limit
+        (b"[" * 100_000, 422),
     ],
 )
 def test_unreadable_bodies(client: TestClient, content: bytes, status: int) -> None:
     response = client.post("/fit", content=content, headers={"content-type": "application/json"})
     assert response.status_code == status, response.text
     assert response.json()["detail"]
+    assert "error parsing the body" not in response.json()["detail"]  # it says what is wrong
 
 
 def test_unknown_routes_and_methods(client: TestClient) -> None:
