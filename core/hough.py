@@ -64,6 +64,14 @@ CELL_RANGE = (1e-4, 1e3)
 MAX_EXTENT = 1e5
 
 
+def _check_cell(cell: float) -> None:
+    """A ValueError unless ``cell`` is a cell size a grid may have (:data:`CELL_RANGE`)."""
+    if not (isinstance(cell, int | float) and math.isfinite(cell) and cell > 0):
+        raise ValueError(f"cell must be a positive finite number, got {cell!r}")
+    if not CELL_RANGE[0] <= cell <= CELL_RANGE[1]:
+        raise ValueError(f"cell must be in [{CELL_RANGE[0]:g}, {CELL_RANGE[1]:g}] m, got {cell!r}")
+
+
 def _cells(value: float, cell: float, name: str) -> int:
     """``value`` as a whole number of cells, or a ValueError naming the field."""
     ratio = value / cell
@@ -131,12 +139,9 @@ class HoughGrid:
                 raise ValueError(f"{name} must be a number, got {value!r}")
             if not math.isfinite(value) or value <= 0:
                 raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-            if name != "cell" and not name.startswith("theta") and value > MAX_EXTENT:
+            if name.startswith(("width", "height")) and value > MAX_EXTENT:
                 raise ValueError(f"{name} must be at most {MAX_EXTENT:g} m, got {value!r}")
-        if not CELL_RANGE[0] <= self.cell <= CELL_RANGE[1]:
-            raise ValueError(
-                f"cell must be in [{CELL_RANGE[0]:g}, {CELL_RANGE[1]:g}] m, got {self.cell!r}"
-            )
+        _check_cell(self.cell)
         if isinstance(self.band, bool) or not isinstance(self.band, int) or self.band < 0:
             raise ValueError(f"band must be a whole number of cells >= 0, got {self.band!r}")
         n_theta = round(self.theta_max_deg / self.theta_step_deg)
@@ -237,12 +242,7 @@ class HoughGrid:
         theta_max_deg : float
             Orientation span [deg] (90: every rectangle once).
         """
-        if not (isinstance(cell, int | float) and math.isfinite(cell) and cell > 0):
-            raise ValueError(f"cell must be a positive finite number, got {cell!r}")
-        if not CELL_RANGE[0] <= cell <= CELL_RANGE[1]:
-            raise ValueError(
-                f"cell must be in [{CELL_RANGE[0]:g}, {CELL_RANGE[1]:g}] m, got {cell!r}"
-            )
+        _check_cell(cell)
         pts = as_points(points, minimum=1)
         extent = float(np.max(np.ptp(pts, axis=0))) if len(pts) > 1 else 0.0
         diameter = float(np.hypot(*np.ptp(pts, axis=0))) if len(pts) > 1 else 0.0
