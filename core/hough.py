@@ -285,7 +285,8 @@ def grid_for(
     Raises
     ------
     ValueError
-        Bad points (when sizes must come from them) or a grid :class:`HoughGrid` refuses.
+        Bad points (when sizes must come from them), a grid :class:`HoughGrid` refuses, or a
+        band reaching across half the largest rectangle.
     """
     limits = {
         "width_min": width_min,
@@ -302,7 +303,7 @@ def grid_for(
             theta_max_deg=theta_max_deg,
         )
         limits = {k: getattr(auto, k) if v is None else v for k, v in limits.items()}
-    return HoughGrid(
+    grid = HoughGrid(
         cell=cell,
         theta_step_deg=theta_step_deg,
         theta_max_deg=theta_max_deg,
@@ -311,6 +312,15 @@ def grid_for(
         band=band,
         **{k: float(v) for k, v in limits.items() if v is not None},
     )
+    largest = max(grid.width_cells[1], grid.height_cells[1])
+    if 2 * grid.band >= largest:
+        # Exact still, but every side's box takes in the whole room, and the search is as
+        # slow as the boxes are wide.
+        raise ValueError(
+            f"band {grid.band} cells reaches across half the largest rectangle searched "
+            f"({largest} cells of {grid.cell:g} m); a band of a few cells is enough for sonar"
+        )
+    return grid
 
 
 @dataclass(frozen=True)

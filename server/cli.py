@@ -107,15 +107,6 @@ def _fit(args: argparse.Namespace) -> int:
             height_step=args.height_step,
             band=args.band,
         )
-        largest = max(grid.width_cells[1], grid.height_cells[1])
-        if 2 * grid.band >= largest:
-            # Exact still, but every side's box takes in the whole room, and the search is
-            # as slow as the boxes are wide.
-            raise ValueError(
-                f"--band {grid.band} cells reaches across half the largest rectangle "
-                f"searched ({largest} cells of {grid.cell:g} m); a band of a few cells is "
-                "enough for sonar"
-            )
         fit = fit_rectangle(points, grid)
     except ValueError as exc:
         raise UsageError(str(exc)) from None

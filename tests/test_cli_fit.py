@@ -50,7 +50,7 @@ def test_fit_prints_the_rectangle(tmp_path: Path, capsys: pytest.CaptureFixture[
         ("0,0\n1,0\n1,1\n0,1\n", ["--cell", "0.03", "--width-min", "0.5"], "not a multiple"),
         ("0,0\n1,0\n1,1\n0,1\n", ["--cell", "abc"], "invalid float value"),
         ("0,0\n1,0\n1,nan\n0,1\n", [], r":3: x,y must be finite"),
-        ("0,0\n2,0\n2,2\n0,2\n", ["--cell", "0.1", "--band", "30"], "--band 30 cells reaches"),
+        ("0,0\n2,0\n2,2\n0,2\n", ["--cell", "0.1", "--band", "30"], "band 30 cells reaches"),
         # Nothing is read other than it is written: no column dropped, no digit grouping, no
         # first row taken for a header unless it is names.
         ("0,0\n1,0,7\n1,1\n0,1\n", [], ":2: expected two columns"),

@@ -85,6 +85,8 @@ def test_too_many_points(settings_for: Callable[..., Settings], serve_app: Serve
         ({"cell": 0.1, "width_min": 1.05}, "not a multiple of the cell"),
         ({"cell": 0.1, "width_min": 5.0, "width_max": 2.0}, "empty width range"),
         ({"cell": 0.1, "theta_step_deg": 80, "theta_max_deg": 30}, "no orientation"),
+        # The CLI refuses this band with the same words.
+        ({"cell": 0.1, "width_max": 2.0, "height_max": 2.0, "band": 10}, "band 10 cells reaches"),
     ],
 )
 def test_grid_errors_carry_core_s_message(
