@@ -23,7 +23,8 @@ at most :data:`MAX_WALL_GAP` apart. Lengths are compared with a tolerance of :da
 Limits
 ------
 At most :data:`MAX_ROOMS` rooms, :data:`MAX_DOORS` doors and :data:`MAX_OBSTACLES` obstacles;
-coordinates within ±:data:`MAX_COORD` m; room and door ids are non-empty strings of at most
+coordinates within ±:data:`MAX_COORD` m; sides and door widths of at least :data:`MIN_LENGTH`
+m; room and door ids are non-empty strings of at most
 :data:`MAX_ID_LENGTH` characters.
 """
 
@@ -57,6 +58,8 @@ MAX_DOORS = 2000
 MAX_OBSTACLES = 2000
 #: Largest |coordinate| accepted [m].
 MAX_COORD = 10_000.0
+#: Shortest side of a room, door or obstacle [m]: below a millimetre the geometry degenerates.
+MIN_LENGTH = 1e-3
 MAX_ID_LENGTH = 100
 MAX_NAME_LENGTH = 200
 
@@ -101,10 +104,10 @@ def _number(value: object, what: str) -> float:
     return out
 
 
-def _positive(value: object, what: str) -> float:
+def _length(value: object, what: str) -> float:
     out = _number(value, what)
-    if out <= 0:
-        raise ValueError(f"{what} must be > 0, got {out!r}")
+    if not out >= MIN_LENGTH:
+        raise ValueError(f"{what} must be at least {MIN_LENGTH:g} m, got {out!r}")
     return out
 
 
@@ -168,8 +171,8 @@ class Room:
         what = f"room {self.id}"
         object.__setattr__(self, "x", _number(self.x, f"{what}: x"))
         object.__setattr__(self, "y", _number(self.y, f"{what}: y"))
-        object.__setattr__(self, "width", _positive(self.width, f"{what}: width"))
-        object.__setattr__(self, "height", _positive(self.height, f"{what}: height"))
+        object.__setattr__(self, "width", _length(self.width, f"{what}: width"))
+        object.__setattr__(self, "height", _length(self.height, f"{what}: height"))
         object.__setattr__(self, "theta", wrap_angle(_number(self.theta, f"{what}: theta")))
 
     @property
@@ -346,7 +349,7 @@ class Door:
         object.__setattr__(self, "between", between)
         object.__setattr__(self, "x", _number(self.x, f"{what}: x"))
         object.__setattr__(self, "y", _number(self.y, f"{what}: y"))
-        object.__setattr__(self, "width", _positive(self.width, f"{what}: width"))
+        object.__setattr__(self, "width", _length(self.width, f"{what}: width"))
 
     def to_dict(self) -> dict[str, Any]:
         """The door as SPEC §2 JSON."""
@@ -378,8 +381,8 @@ class Obstacle:
     def __post_init__(self) -> None:
         object.__setattr__(self, "x", _number(self.x, "obstacle x"))
         object.__setattr__(self, "y", _number(self.y, "obstacle y"))
-        object.__setattr__(self, "width", _positive(self.width, "obstacle width"))
-        object.__setattr__(self, "height", _positive(self.height, "obstacle height"))
+        object.__setattr__(self, "width", _length(self.width, "obstacle width"))
+        object.__setattr__(self, "height", _length(self.height, "obstacle height"))
         object.__setattr__(self, "theta", wrap_angle(_number(self.theta, "obstacle theta")))
 
     def corners(self) -> FloatArray:
@@ -611,8 +614,8 @@ def _k_number(value: object) -> float:
 
 def _k_size(value: object) -> float:
     out = _k_number(value)
-    if out <= 0:
-        raise ValueError(f"must be > 0, got {out!r}")
+    if not out >= MIN_LENGTH:
+        raise ValueError(f"must be at least {MIN_LENGTH:g} m, got {out!r}")
     return out
 
 

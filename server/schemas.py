@@ -24,10 +24,8 @@ COORD_LIMIT = 1e5
 PlanCoord = Annotated[
     float, Field(ge=-floorplan.MAX_COORD, le=floorplan.MAX_COORD, description="[m]")
 ]
-#: Shortest side of a room, door or obstacle [m]: below a millimetre geometry degenerates.
-MIN_PLAN_LENGTH = 1e-3
 PlanLength = Annotated[
-    float, Field(ge=MIN_PLAN_LENGTH, le=floorplan.MAX_COORD, description="[m], at least 1 mm")
+    float, Field(ge=floorplan.MIN_LENGTH, le=floorplan.MAX_COORD, description="[m], at least 1 mm")
 ]
 PlanAngle = Annotated[
     float,

@@ -152,9 +152,19 @@ RULES: list[tuple[str, Mutation, list[str]]] = [
     ("NaN", _set("rooms.0.x", math.nan), ["rooms[0].x: must be finite"]),
     ("infinity", _set("start.y", math.inf), ["start.y: must be finite"]),
     ("huge coordinate", _set("rooms.0.x", 1e9), ["rooms[0].x: must be within"]),
-    ("zero width", _set("rooms.0.width", 0.0), ["rooms[0].width: must be > 0"]),
-    ("negative height", _set("obstacles.0.height", -1), ["obstacles[0].height: must be > 0"]),
-    ("negative door width", _set("doors.0.width", -0.9), ["doors[0].width: must be > 0"]),
+    ("zero width", _set("rooms.0.width", 0.0), ["rooms[0].width: must be at least 0.001 m"]),
+    (
+        "negative height",
+        _set("obstacles.0.height", -1),
+        ["obstacles[0].height: must be at least 0.001 m"],
+    ),
+    (
+        "negative door width",
+        _set("doors.0.width", -0.9),
+        ["doors[0].width: must be at least 0.001 m"],
+    ),
+    # The HTTP schema's own bound: a plan the CLI takes, the API takes too.
+    ("nanometre door", _set("doors.0.width", 1e-9), ["doors[0].width: must be at least 0.001 m"]),
     ("theta out of range", _set("rooms.1.theta", 4.0), ["rooms[1].theta: must be an angle"]),
     ("huge theta", _set("start.theta", 1e300), ["start.theta: must be an angle in (−π, π] rad"]),
     ("room id not a string", _set("rooms.0.id", 7), ["rooms[0].id: must be a string"]),
@@ -312,10 +322,10 @@ def test_direct_construction_is_validated() -> None:
     ("make", "match"),
     [
         (lambda: Room("", 0, 0, 1, 1), "room id must be a non-empty string"),
-        (lambda: Room("a", 0, 0, 0, 1), "room a: width must be > 0"),
+        (lambda: Room("a", 0, 0, 0, 1), "room a: width must be at least 0.001 m"),
         (lambda: Room("a", math.nan, 0, 1, 1), "room a: x must be finite"),
         (lambda: Door("d", ("a",), 0, 0, 1), "between must be two room ids"),  # type: ignore[arg-type]
-        (lambda: Door("d", ("a", "b"), 0, 0, -1), "door d: width must be > 0"),
+        (lambda: Door("d", ("a", "b"), 0, 0, -1), "door d: width must be at least 0.001 m"),
         (lambda: Obstacle(0, 0, 1, "2"), "obstacle height must be a number"),  # type: ignore[arg-type]
     ],
 )
