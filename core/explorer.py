@@ -5,39 +5,40 @@ then a loop along the walls that finds the passages and corrects its pose), goes
 unexplored passage, explores the space behind it, and so on, breadth first, until no passage
 is left. :class:`Explorer` runs this one :class:`~core.events.Event` at a time.
 
-The pose is corrected (when pose correction is on) against the rectangle of the space the
-robot is in: the heading from the drift of a side range along a wall (wall following, and any
+The pose is corrected (when pose correction is on) against the rectangle of the space the robot
+is in: the heading from the drift of a side range along a wall (wall following, and any
 straight leg beside a wall), the position by proportion from one ring firing (a fix that would
-jump more than :data:`MAX_POSITION_FIX` is refused), along a wall at a mapped door found again
-with the side sonar, after every try at a door failed the heading and the position from a
-sweep (:meth:`Explorer._relocalise`), and, with anchors, the heading from a new space's first
-rectangle, whose axes the paper's floors share with the first space's. With anchors (pose
-correction on or off), a space's final rectangle is turned onto those axes, and the robot's
-pose with it: left a degree or two off, the doors placed along a long wall were off by tenths
-of a metre, and so was every room behind them. With pose correction, the odometry's distance
-scale is learned from the position fixes (:meth:`Explorer._learn_scale`) and every later
-distance scaled by it.
+jump more than :data:`MAX_POSITION_FIX` is refused), the heading, the position along a wall and
+the distance from it at a mapped door found again with the side sonar (however far the pose is
+off across that wall, up to :data:`MAX_DOOR_WALL_FIX`), after every try at a door failed the
+heading and the position from a sweep (:meth:`Explorer._relocalise`), and, with anchors, the
+heading from a new space's first rectangle, whose axes the paper's floors share with the first
+space's. With anchors (pose correction on or off), a space's final rectangle is turned onto
+those axes, and the robot's pose with it: left a degree or two off, the doors placed along a
+long wall were off by tenths of a metre, and so was every room behind them. With pose
+correction, the odometry's distance scale is learned from the position fixes
+(:meth:`Explorer._learn_scale`) and every later distance scaled by it.
 A space's final rectangle has no side the sonar saw through, nor one with a wall close behind
 it (furniture standing before a wall: :meth:`Explorer._fit_enclosing`). With anchors, a new
 space is placed so that the door it was entered by has one place from both sides; from inside,
 that place is the mean of where the wall following saw the door's opening and where the first
 rectangle, fitted a step past the door, put it (:func:`_carried_offset`). Passages are the
-openings the side sonar sees in the wall followed, and doors flush with a corner, which it
-does not: one the side runs into, seen through by the front sonar (:meth:`Explorer._door_ahead`),
+openings the side sonar sees in the wall followed, and doors flush with a corner, which it does
+not: one the side runs into, seen through by the front sonar (:meth:`Explorer._door_ahead`; a
+side driven along no wall, across an open end the fit closed, backs out of that door's mouth),
 and one the corner the side stops at cuts short (:func:`_cut_at_corner`). A try at a door that
-reached none of its approaches (the robot wedged against something it believes far off) is
-not the door's fault: the robot drives out the way a sweep reads farthest, fixes its pose,
-and tries the door again later (:meth:`Explorer._escape`). Once nothing is left
-to explore, the map is relaxed (:func:`core.mapper.relax`:
-rooms side by side share a wall, whatever chains of doors placed them) and the robot moved
-with the space it is in. The first space is explored before the distance scale is learned:
-where it is longer than the sonar reaches, its length may be the wheels' reading, and it is
-rescaled by the learned scale if the map then agrees with itself better
-(:meth:`Explorer._rescaled_root`). A sweep's run of readings at one depth is taken for a
-wall seen square on only if the beams along that wall's normal do not see through it: a door
-jamb's edge echoes at one depth too (:meth:`Explorer._sweep_shift`). The first sweep, at the
-start, reads the range to the edges of the first space's doors as well: a start facing a door
-sees no wall there, only the jambs (:meth:`Explorer._register_start`).
+reached none of its approaches (the robot wedged against something it believes far off) is not
+the door's fault: the robot drives out the way a sweep reads farthest, fixes its pose, and
+tries the door again later (:meth:`Explorer._escape`). Once nothing is left to explore, the map
+is relaxed (:func:`core.mapper.relax`: rooms side by side share a wall, whatever chains of
+doors placed them) and the robot moved with the space it is in. The first space is explored
+before the distance scale is learned: where it is longer than the sonar reaches, its length may
+be the wheels' reading, and it is rescaled by the learned scale if the map then agrees with
+itself better (:meth:`Explorer._rescaled_root`). A sweep's run of readings at one depth is
+taken for a wall seen square on only if the beams along that wall's normal do not see through
+it: a door jamb's edge echoes at one depth too (:meth:`Explorer._sweep_shift`). The first
+sweep, at the start, reads the range to the edges of the first space's doors as well: a start
+facing a door sees no wall there, only the jambs (:meth:`Explorer._register_start`).
 
 What the robot knows and what the simulator knows are kept apart: the mapper sees only
 odometry and sonar ranges; the true pose (``world``) is used to simulate them, to keep the
@@ -203,6 +204,9 @@ LEG_GATE = (math.radians(3.0), math.radians(0.6), 0.03)
 #: space, and in a space entered by a door, where a loop that started mid-wall (its first
 #: rectangle too short) drives that wall again to its corner.
 LOOP_FOLLOWED = (0.6, 0.9)
+#: A side whose wall the side sonar saw at the follow distance for less than this share of
+#: its readings was driven along no wall: an open end the fit closed.
+OPEN_SIDE_SHARE = 0.3
 #: Passages this near a door's wall line, across it, are doors of the same wall [m].
 DOOR_LINE_TOL = 0.5
 #: How far the robot drives out into the open when every way to a door was blocked [m].
@@ -211,6 +215,10 @@ ESCAPE_DISTANCE = 1.0
 MAX_POSITION_FIX = 0.4
 #: … and along an axis where two opposite walls confirm it [m]
 MAX_PAIRED_FIX = 1.0
+#: Largest distance fix taken from the wall beside a door found again [m]: the robot holds
+#: the follow distance by its side sonar, so the wall's readings differ from what the pose
+#: expects by the pose's error across it, however large.
+MAX_DOOR_WALL_FIX = 0.75
 #: Weight of the prior (gain 1) in the least squares of the odometry's distance scale [m²],
 #: and the most the learned scale may differ from 1 (a Pioneer's wheels are a few % off).
 SCALE_PRIOR = 20.0
@@ -1950,6 +1958,7 @@ class Explorer:
         travelled = 0.0
         direction = np.array([math.cos(heading), math.sin(heading)])
         detours = steps = 0
+        beside_wall = 0  # readings of the side sonar at the follow distance
         through: SideOpening | None = None
         cornered: float | None = None  # at a corner: how far ahead the next wall stood [m]
         ahead = math.inf  # the front sonar's last reading [m]
@@ -1989,6 +1998,7 @@ class Explorer:
             side = float(r[RIGHT])
             ranges.append(side)
             wall_seen = math.isfinite(side) and abs(side - target) < 0.3
+            beside_wall += int(wall_seen)
             if wall_seen:
                 beside = stepped
                 # Keep the distance: hold a heading a little toward (or away from) the wall,
@@ -2058,6 +2068,13 @@ class Explorer:
             if firm_ahead and self._distance_to_wall(space, next_name) < d - 0.5:
                 # Past a wall the fit saw well: the sonar looks through a door ahead.
                 through = self._through_ahead(space, next_name, heading, ranges, target, ahead)
+                mouth = d - self._distance_to_wall(space, next_name)
+                if mouth > 0.05 and beside_wall < OPEN_SIDE_SHARE * len(ranges):
+                    # Along a wall that is not there (the fit closed the space across an
+                    # open end) into the door's mouth: back onto the next wall's follow
+                    # line, where the next side starts. From the mouth, seeking its wall,
+                    # the robot drove on through that door.
+                    yield from self._drive(-mouth, sense=False)
                 break
         if len(along) < 2:
             return []
@@ -2402,13 +2419,22 @@ class Explorer:
             side = float(r[RIGHT])
             ranges.append(side)
             expected = float((door - self.estimate.xy) @ n) - (d - target)
-            if math.isfinite(side) and abs(side - expected) < 0.25:
+            if math.isfinite(side) and abs(side - target) < 0.3:
                 resid_s.append(travelled)
                 resid.append(side - expected)
-            if math.isfinite(side) and abs(side - target) < 0.3:
                 lean = max(-0.17, min(0.17, 0.5 * (side - target)))
                 yield from self._turn(wrap_angle(heading - lean - self.estimate.theta))
-        # The wall beside the door, driven along, also gives the heading and the distance.
+        # The wall beside the door, driven along, also gives the heading and the distance:
+        # its readings (the side sonar's at the follow distance, which the robot holds) are
+        # off what the pose expects by the pose's error across the wall. Those near their
+        # median are the wall's; the rest, a jamb's or a cabinet's.
+        if resid:
+            across = float(np.median(resid))
+            keep = [k for k, e in enumerate(resid) if abs(e - across) < 0.25]
+            if abs(across) > MAX_DOOR_WALL_FIX:
+                keep = []
+            resid_s = [resid_s[k] for k in keep]
+            resid = [resid[k] for k in keep]
         delta = heading_error_from_residuals(resid_s, resid, min_span=0.6)
         if delta is not None and self.options.pose_correction:
             before = self.estimate

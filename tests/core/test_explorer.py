@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import statistics
@@ -14,7 +15,7 @@ import pytest
 from core.events import EVENT_KINDS, Event
 from core.explorer import MAX_STEP_DEPTH, ExploreOptions, Explorer
 from core.floorplan import FloorPlan, builtin_plan, builtin_plans
-from core.geometry import Pose2
+from core.geometry import Pose2, wrap_angle
 from core.mapper import Passage, Space
 from core.metrics import Truth, score_map
 
@@ -1028,3 +1029,70 @@ def test_the_relaxed_map_is_what_the_event_stream_ends_with() -> None:
     plain = Explorer.from_plan(paper, ExploreOptions(seed=0, anchors=False))
     kinds = [e.data.get("phase") for e in iter(plain.step, None) if e.kind == "phase"]
     assert plain.reason == "explored" and "relax" not in kinds
+
+
+def test_a_door_found_again_fixes_the_heading_and_the_distance_however_far_off_across() -> None:
+    # Before a traverse the robot finds the door again with its side sonar, driving along
+    # the door's wall at the follow distance. It holds that distance by the sonar, so the
+    # wall reads the follow distance while the pose expects it nearer by the pose's error
+    # across the wall. Those readings were taken only within 0.25 m of what the pose
+    # expected: a robot 0.4 m off fixed neither its heading nor that distance, and on
+    # office_a its heading drifted 8° over door after door down a corridor until it was lost.
+    plan = _plan(
+        "a room and a door in its top wall",
+        [
+            {"id": "a", "x": 3.0, "y": 2.0, "width": 6.0, "height": 4.0, "theta": 0.0},
+            {"id": "b", "x": 3.0, "y": 6.1, "width": 6.0, "height": 4.0, "theta": 0.0},
+        ],
+        [{"id": "d", "between": ["a", "b"], "x": 3.0, "y": 4.05, "width": 0.9}],
+        (3.0, 2.0, 0.0),
+    )
+    room = Space(0, 0.0, 0.0, 0.0, 6.0, 4.0)  # the mapper frame's origin is the start
+    door, normal = np.array([0.0, 2.0]), np.array([0.0, 1.0])
+    # Really at the start, facing east; believing itself 0.4 m nearer the wall, and 0° or 3°
+    # off. Measured after (seeds 0-2): 0.02-0.03 m across with the heading right; with it 3°
+    # off, the heading within 1.0° (as with no error at all) and 0.08-0.18 m across, the
+    # median over the run of readings the heading's error drifted. Before: 0.4 m and 3°.
+    for seed, (degrees, tolerance) in itertools.product(range(3), [(0.0, 0.05), (3.0, 0.2)]):
+        explorer = Explorer.from_plan(plan, ExploreOptions(seed=seed))
+        explorer.estimate = Pose2(0.0, 0.4, np.radians(degrees))
+        shift = _run_generator(explorer._locate_door(door, normal, 0.9, room))
+        assert shift is not None
+        true = explorer.state.true
+        error = explorer.estimate.xy - (true.xy - np.array([3.0, 2.0]))
+        assert abs(float(error @ normal)) < tolerance
+        assert abs(np.degrees(wrap_angle(explorer.estimate.theta - true.theta))) < 1.2
+
+
+def test_a_side_along_an_open_end_backs_out_of_a_door_in_the_next_wall() -> None:
+    # paper_floor seed 83: the first sweep closed the corridor 2.05 m east of the start, at
+    # nothing. Its east side, followed north along no wall, ran into the mouth of a room's
+    # door in the top wall. The next side, seeking its wall from there, drove through that
+    # door into the room; the loop found no passage and the map was one 1.8 m box.
+    plan = _plan(
+        "a corridor and a room above it",
+        [
+            {"id": "c", "x": 6.0, "y": 1.0, "width": 12.0, "height": 2.0, "theta": 0.0},
+            {"id": "r", "x": 2.0, "y": 4.6, "width": 4.0, "height": 5.0, "theta": 0.0},
+        ],
+        [{"id": "d", "between": ["c", "r"], "x": 2.0, "y": 2.05, "width": 0.9}],
+        (1.5, 1.0, 0.0),
+    )
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=0))
+    # Mapper frame: the start. The corridor as fitted, x -1.5 to 1.1 (world 0 to 2.6),
+    # its east side barely seen; its follow line (0.6 m in) runs into the door.
+    short = Space(
+        0, -0.2, 0.0, 0.0, 2.6, 2.0, supported=(True, True, True, True), wall_votes=(8, 90, 60, 90)
+    )
+    assert _run_generator(explorer._go_to(np.array([0.5, -0.4]), short))
+    _run_generator(explorer._turn(math.pi / 2 - explorer.estimate.theta))
+    found = _run_generator(explorer._follow_side(short, "right", math.pi / 2, [], []))
+    assert any(o.ahead for o in found)  # the door ahead, in the top wall
+    # Back on the top wall's follow line (world y 1.4), not in the door's mouth (1.9).
+    assert explorer.state.true.y == pytest.approx(1.4, abs=0.12)
+    # And the whole exploration of that seed maps every room and door.
+    floor = builtin_plan("paper_floor")
+    explorer = Explorer.from_plan(floor, ExploreOptions(seed=83))
+    explorer.run()
+    score = score_map(explorer.map_dict(), Truth.from_plan(floor))
+    assert score.room_recall == 1.0 and score.door_recall == 1.0
