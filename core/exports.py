@@ -546,9 +546,11 @@ def rasterise_map(
     cols = max(1, math.ceil((hi[0] - x0) / res - 1e-9))
     rows = max(1, math.ceil((hi[1] - y0) / res - 1e-9))
     if rows * cols > MAX_PIXELS:
+        span = hi - lo
         raise ValueError(
-            f"the grid would be {cols}×{rows} pixels (more than {MAX_PIXELS}): "
-            "use a coarser resolution"
+            f"the map spans {span[0]:.4g} × {span[1]:.4g} m, {float(cols):.4g} × "
+            f"{float(rows):.4g} pixels at {res:g} m per pixel (more than {MAX_PIXELS}): use a "
+            "coarser resolution"
         )
     shape = (rows, cols)
     free = np.zeros(shape, dtype=bool)

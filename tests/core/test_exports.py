@@ -400,3 +400,9 @@ def test_huge_grid_is_refused() -> None:
     doc["rooms"][0].update(width=9000.0, height=9000.0)
     with pytest.raises(ValueError, match="coarser resolution"):
         rasterise_map(doc, resolution=0.005)
+    # A room 1e300 m out is said in metres, not as a 300-digit count of pixels.
+    doc = _map()
+    doc["rooms"][0]["x"] = 1e300
+    with pytest.raises(ValueError) as refused:
+        rasterise_map(doc)
+    assert "spans 1e+300 × " in str(refused.value) and len(str(refused.value)) < 200
