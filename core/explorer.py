@@ -215,6 +215,9 @@ ESCAPE_DISTANCE = 1.0
 MAX_POSITION_FIX = 0.4
 #: … and along an axis where two opposite walls confirm it [m]
 MAX_PAIRED_FIX = 1.0
+#: How far off a sweep after failed tries at a door finds the robot [m]: within the first,
+#: or, when no wall the sweep saw lies that near where the pose puts one, within the second.
+RELOCALISE_REACH = (1.0, 2.0)
 #: Largest distance fix taken from the wall beside a door found again [m]: the robot holds
 #: the follow distance by its side sonar, so the wall's readings differ from what the pose
 #: expects by the pose's error across it, however large.
@@ -1646,7 +1649,8 @@ class Explorer:
         beam of the edge's bearing and within :data:`EDGE_RANGE_TOLERANCE` of its range: it
         fixes the distance to the edge. The shift is solved by least squares along the
         directions the matched walls and edges constrain (a corridor's side walls fix only
-        the cross position). None when nothing matched or the shift exceeds a metre.
+        the cross position). None when nothing matched or the shift exceeds a metre (or
+        ``tolerance``, if larger).
         """
         specs = self.sweep
         yaws = np.array([sp.yaw for sp in specs]) + pose.theta
@@ -1701,7 +1705,7 @@ class Explorer:
         for value, vector in zip(values, vectors.T, strict=True):
             if value >= 1.0:  # a direction at least one wall seen square on constrains
                 shift += vector * float(vector @ (a.T @ b)) / value
-        if float(np.hypot(*shift)) > 1.0:
+        if float(np.hypot(*shift)) > max(1.0, tolerance):
             return None
         return shift
 
@@ -1770,7 +1774,8 @@ class Explorer:
 
     def _relocalise(self, space: Space) -> Generator[Event, None, bool]:
         """Fix the heading and the position in ``space`` from a sweep, the position however
-        far off within a metre.
+        far off within a metre or, when no wall the sweep saw is that near where the pose
+        puts one, within two (:data:`RELOCALISE_REACH`).
 
         The heading: the walls of the space the sweep saw square on (:meth:`_sweep_heading`).
         Tries at a door turn the robot back and forth, and each turn adds its error: after a
@@ -1790,7 +1795,12 @@ class Explorer:
                 self.estimate = Pose2(before.x, before.y, before.theta - delta)
                 yield self._correction_event(before, "heading from a sweep")
                 turned = True
-            shift = self._sweep_shift(space, ranges, self.estimate, tolerance=1.0)
+            near, far = RELOCALISE_REACH
+            shift = self._sweep_shift(space, ranges, self.estimate, tolerance=near)
+            if shift is None and not moved:
+                # No wall where the pose puts one, within a metre: lost by more, as after
+                # tries at doors on a heading gone wrong. Look farther.
+                shift = self._sweep_shift(space, ranges, self.estimate, tolerance=far)
             if shift is not None and float(np.hypot(*shift)) >= 0.05:
                 before = self.estimate
                 self.estimate = Pose2(

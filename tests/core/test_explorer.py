@@ -689,10 +689,22 @@ def test_a_sweep_puts_back_a_robot_lost_by_most_of_a_metre() -> None:
     explorer.estimate = Pose2(0.0, 0.0, np.radians(12.0))
     _run_generator(explorer._relocalise(wrong))
     assert explorer.estimate.theta == pytest.approx(np.radians(12.0))
-    # More than a metre off, the walls seen are not taken for the room's: nothing moves.
+    # 1.6 m off along the room: its side walls are where the pose puts them, the search does
+    # not widen, and the end walls, 1.6 m from where the pose puts them, are not taken for
+    # the room's: nothing moves.
     explorer.estimate = Pose2(1.6, 0.0, 0.0)
     assert _run_generator(explorer._relocalise(room)) is False
     assert explorer.estimate.x == 1.6
+    # 1.3 m and 1.2 m off: no wall within a metre of where the pose puts one, so the search
+    # widens to two, and the robot is put back (measured: 0.01 m). On office_d seed 0 a robot
+    # 1.5 m off after tries at the first corridor's end door is put back to 0.35 m, and maps
+    # 5 rooms, not 1: lost, it had tried door after door from the wrong place.
+    explorer.estimate = Pose2(1.3, 1.2, 0.0)
+    assert _run_generator(explorer._relocalise(room)) is True
+    assert np.hypot(explorer.estimate.x, explorer.estimate.y) < 0.06
+    # Beyond two metres (1.5 m and 1.4 m off, 2.05 m in all) it is not.
+    explorer.estimate = Pose2(1.5, -1.4, 0.0)
+    assert _run_generator(explorer._relocalise(room)) is False
 
 
 @pytest.mark.parametrize("seed", range(5))
