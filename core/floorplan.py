@@ -23,9 +23,9 @@ at most :data:`MAX_WALL_GAP` apart. Lengths are compared with a tolerance of :da
 Limits
 ------
 At most :data:`MAX_ROOMS` rooms, :data:`MAX_DOORS` doors and :data:`MAX_OBSTACLES` obstacles;
-coordinates within ±:data:`MAX_COORD` m; sides and door widths of at least :data:`MIN_LENGTH`
-m; room and door ids are non-empty strings of at most
-:data:`MAX_ID_LENGTH` characters.
+coordinates within ±:data:`MAX_COORD` m; sides and door widths of at least
+:data:`MIN_LENGTH` m; room and door ids are non-empty strings of at most :data:`MAX_ID_LENGTH`
+characters.
 """
 
 from __future__ import annotations
