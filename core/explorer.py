@@ -1788,6 +1788,7 @@ class Explorer:
         ranges, event = self._fire(self.sweep, "sweep")
         yield event
         turned = moved = False
+        near, far = RELOCALISE_REACH
         for _ in range(2):
             delta = None if turned else self._sweep_heading(space, ranges, self.estimate)
             if delta is not None and abs(delta) > math.radians(0.5):
@@ -1795,7 +1796,6 @@ class Explorer:
                 self.estimate = Pose2(before.x, before.y, before.theta - delta)
                 yield self._correction_event(before, "heading from a sweep")
                 turned = True
-            near, far = RELOCALISE_REACH
             shift = self._sweep_shift(space, ranges, self.estimate, tolerance=near)
             if shift is None and not moved:
                 # No wall where the pose puts one, within a metre: lost by more, as after
@@ -2440,9 +2440,11 @@ class Explorer:
         # median are the wall's; the rest, a jamb's or a cabinet's.
         if resid:
             across = float(np.median(resid))
-            keep = [k for k, e in enumerate(resid) if abs(e - across) < 0.25]
-            if abs(across) > MAX_DOOR_WALL_FIX:
-                keep = []
+            keep = (
+                [k for k, e in enumerate(resid) if abs(e - across) < 0.25]
+                if abs(across) <= MAX_DOOR_WALL_FIX
+                else []
+            )
             resid_s = [resid_s[k] for k in keep]
             resid = [resid[k] for k in keep]
         delta = heading_error_from_residuals(resid_s, resid, min_span=0.6)
