@@ -11,11 +11,12 @@ straight leg beside a wall), the position by proportion from one ring firing (a 
 jump more than :data:`MAX_POSITION_FIX` is refused), the heading, the position along a wall and
 the distance from it at a mapped door found again with the side sonar (however far the pose is
 off across that wall, up to :data:`MAX_DOOR_WALL_FIX`), after every try at a door failed the
-heading and the position from a sweep (:meth:`Explorer._relocalise`), and, with anchors, the
-heading from a new space's first rectangle, whose axes the paper's floors share with the first
-space's. With anchors (pose correction on or off), a space's final rectangle is turned onto
-those axes, and the robot's pose with it: left a degree or two off, the doors placed along a
-long wall were off by tenths of a metre, and so was every room behind them. With pose
+heading and the position from a sweep (:meth:`Explorer._relocalise`). With anchors (pose
+correction on or off), every space shares the first one's axes, as the paper's floors do: the
+heading is corrected by how far a new space's first rectangle, fitted from one spot, is turned
+off them, and a space's final rectangle is turned onto them, and the robot's pose with it (left
+a degree or two off, the doors placed along a long wall were off by tenths of a metre, and so
+was every room behind them). With pose
 correction, the odometry's distance scale is learned from the position fixes
 (:meth:`Explorer._learn_scale`) and every later distance scaled by it.
 A space's final rectangle has no side the sonar saw through, nor one with a wall close behind
@@ -236,6 +237,14 @@ SWEEP_WALL_TOLERANCE = 0.6
 SWEEP_HEADING_SPREAD = math.radians(4.0)
 #: The reason of the position fixes made while following a wall.
 WALL_FOLLOWING = "wall following"
+#: How far [deg] a later space's fits may turn off the shared axes, with pose correction and
+#: without it. Corrected, the heading is held within a degree or two; uncorrected, it carries
+#: every turn's and every metre's drift since the last space (10-30° at the default odometry
+#: errors), which the anchored map's parallel axes take out.
+AXES_SPAN_DEG = (3.0, 10.0)
+#: How near where the first space's rectangle puts it the first sweep must read a wall to
+#: place the start [m], with pose correction and without it.
+START_WALL_TOLERANCE = (0.5, 1.0)
 
 
 class SideOpening(NamedTuple):
@@ -262,7 +271,8 @@ class ExploreOptions:
     seed : int
         Seed of every random draw (sonar, odometry, choice of scan positions).
     anchors : bool
-        Place each new space so that the passage it was entered through has one position.
+        Place each new space so that the passage it was entered through has one position,
+        on the first space's axes (the heading turned with it).
     pose_correction : bool
         Recompute the pose against the walls of the current space.
     sonar_noise : float
@@ -1368,17 +1378,18 @@ class Explorer:
         # Sweeps place a wall's echoes on an arc (each on its beam's axis, at the wall's
         # perpendicular range): their fits take a wider band, or the arc tilts the rectangle.
         wide = self.options.band + 1
-        near, span = parallel, 3.0
+        near, span = parallel, self._axes_span()
         if near is None:
             # No axes to share yet: the walls the sweep saw square on tell the orientation
             # to a degree; the arcs of its points alone can tilt the rectangle by several.
             near = self._sweep_axes()
             span = 0.5
         space = self._open_sides(self._fit(points, space_id, near=near, band=wide, span_deg=span))
-        if space is not None and parallel is not None and self.options.pose_correction:
+        if space is not None and parallel is not None:
             # The sweep was taken from one spot: a rectangle turned off the shared axes is
-            # the robot's heading error, seen at once. Turn the sweep and the heading back;
-            # the refit, like the first fit, marks the sides the sweep looked through.
+            # the robot's heading error, seen at once. Turn the sweep and the heading back
+            # (the anchored map's axes, with pose correction or without); the refit, like
+            # the first fit, marks the sides the sweep looked through.
             fixed = yield from self._square_up(space, parallel, points)
             if fixed:
                 refit = self._fit(points, space_id, near=parallel, band=wide)
@@ -1416,7 +1427,7 @@ class Explorer:
         yield self._phase("follow_walls")
         # A space that shares no axes with earlier ones takes its orientation from the wall
         # loop's dense readings, which may turn it further than the sweeps' rectangle allowed.
-        span = 3.0 if parallel is not None else 8.0
+        span = self._axes_span() if parallel is not None else 8.0
         openings = yield from self._follow_walls(space, points, space_id, reference, span)
         doors_on = frozenset(o.wall for o in openings if not (o.corner or o.ahead))
         space = self._fit_enclosing(points, space_id, reference, span, doors_on) or space
@@ -1605,17 +1616,25 @@ class Explorer:
             return space
         return replace(space, supported=(supported[0], supported[1], supported[2], supported[3]))
 
+    def _axes_span(self) -> float:
+        """How far [deg] a later space's fits may turn off the shared axes (see
+        :data:`AXES_SPAN_DEG`)."""
+        return AXES_SPAN_DEG[0] if self.options.pose_correction else AXES_SPAN_DEG[1]
+
     def _register_start(self, space: Space, doors: list[tuple[str, float, float]]) -> Pose2:
         """Where the first sweep, taken at the start, puts the start against ``space``.
 
         Drift while the first space is explored moves its rectangle against the start; the
         sweep fired at the start, before any motion, tells where the start really was (see
-        :meth:`_sweep_shift`); it is never moved more than a metre. Besides the walls it saw
+        :meth:`_sweep_shift`); it is never moved more than a metre. It does so with pose
+        correction or without: a wall is matched within :data:`START_WALL_TOLERANCE` of where
+        the rectangle puts it, farther without correction, whose rectangle drifts farther
+        (0.5-0.6 m across paper_floor's corridor on two seeds of ten). Besides the walls it saw
         square on, it reads the range to the jambs' edges of ``doors`` (wall, offset, width
         on ``space``), which place a start facing a door along that wall's normal.
         """
         ranges = self._first_sweep
-        if ranges is None or not self.options.pose_correction:
+        if ranges is None:
             return Pose2.identity()
         # The door jambs' edges: a start facing a door sees the edges, not the wall.
         edges = [
@@ -1623,7 +1642,8 @@ class Explorer:
             for wall, offset, width in doors
             for side in (-1.0, 1.0)
         ]
-        shift = self._sweep_shift(space, ranges, Pose2.identity(), tolerance=0.5, edges=edges)
+        tolerance = START_WALL_TOLERANCE[0 if self.options.pose_correction else 1]
+        shift = self._sweep_shift(space, ranges, Pose2.identity(), tolerance, edges=edges)
         if shift is None:
             return Pose2.identity()
         return Pose2(float(shift[0]), float(shift[1]), 0.0)

@@ -952,11 +952,12 @@ def test_the_odometry_scale_is_learned_from_the_position_fixes() -> None:
     assert blind.map_dict()["stats"]["odometry_gain"] == 1.0
 
 
-def test_without_pose_correction_no_sonar_reading_moves_the_pose() -> None:
-    # The paper's own simulation: anchors only. Its pose moves only with the map (a space
-    # anchored at its door, turned onto the shared axes, the map relaxed), never by a fix
-    # from the sonar, also when a robot that got nowhere near a door backs out and looks
-    # round (seeds 0-9 of paper_floor had 25 such fixes when it did).
+def test_without_pose_correction_only_the_anchored_map_moves_the_pose() -> None:
+    # The paper's own simulation: anchors only. Its pose moves only by what the anchored map
+    # says: a space anchored at its door, the heading its first rectangle shows off the
+    # shared axes, a space turned onto those axes, the map relaxed. Never by a fix against a
+    # wall's range (also when a robot that got nowhere near a door backs out and looks
+    # round: seeds 0-9 of paper_floor had 25 such fixes when it did).
     plan = builtin_plan("paper_floor")
     reasons = set()
     for seed in range(10):
@@ -964,7 +965,44 @@ def test_without_pose_correction_no_sonar_reading_moves_the_pose() -> None:
         while (event := explorer.step()) is not None:
             if event.kind == "pose_corrected":
                 reasons.add(event.data["reason"])
-    assert reasons and reasons <= {"anchor", "space turned onto the shared axes", "map relaxed"}
+    assert reasons <= {
+        "anchor",
+        "heading from parallel walls",
+        "space turned onto the shared axes",
+        "map relaxed",
+    }
+    assert {"anchor", "heading from parallel walls"} <= reasons
+
+
+def test_anchors_alone_keep_the_heading_on_the_shared_axes() -> None:
+    # Without pose correction, paper_floor seed 0 at the default odometry errors: the
+    # heading drifted by 9° over the corridor and its turns, each room was fitted within
+    # 3° of the shared axes whatever the drift and turned back by at most that much, and the
+    # robot, off by half a metre at the doors, mapped 2 of the 7 rooms (centre error 0.40 m).
+    # Each new space's first rectangle, fitted from one spot, now shows the heading's error
+    # at once, and every fit may turn 10° off the axes: all 7 rooms, within 0.15 m.
+    plan = builtin_plan("paper_floor")
+    explorer = Explorer.from_plan(plan, ExploreOptions(seed=0, pose_correction=False))
+    explorer.run()
+    score = score_map(explorer.map_dict(), Truth.from_plan(plan))
+    assert score.room_recall == 1.0 and score.room_precision == 1.0
+    assert score.mean_centre_error is not None and score.mean_centre_error < 0.15
+
+
+@pytest.mark.parametrize("anchors", [False, True])
+def test_the_first_sweep_places_the_map_without_pose_correction_too(anchors: bool) -> None:
+    # paper_floor seed 6, no pose correction: the corridor's rectangle, fitted to readings
+    # taken while the heading drifted, sat 0.47 m across from where the start's sweep saw
+    # its walls, and so did the whole map. The sweep fired at the start, before any
+    # motion, places the map in every variant, as it did with pose correction.
+    plan = builtin_plan("paper_floor")
+    explorer = Explorer.from_plan(
+        plan, ExploreOptions(seed=6, anchors=anchors, pose_correction=False)
+    )
+    explorer.run()
+    score = score_map(explorer.map_dict(), Truth.from_plan(plan))
+    corridor = [m for m in score.matched if m.truth_id == "corridor"]
+    assert len(corridor) == 1 and corridor[0].centre_error < 0.1, corridor
 
 
 def test_a_door_jamb_beside_the_corridor_is_not_taken_for_its_end_wall() -> None:
