@@ -7,8 +7,10 @@ furniture off and then on, seeds 0 … N−1, through :func:`core.evaluation.eva
 pool, one worker per CPU). Scoring counts the true rooms of at least 4 m² filling at least 0.9
 of their rectangle (:func:`core.occupancy.benchmark_truth`): room recall and precision at
 IoU ≥ 0.5, door recall within 0.5 m, pooled over every run (sums of matches over sums of
-rooms). A furniture floor is scored against the plain floor's truth. Prints, per variant, a
-per-floor table and the issue's targets; the full reports (markdown, CSV, JSON, figures) go to
+rooms). A map room lying mostly in a space the benchmark does not score (a ring corridor's leg)
+leaves the precision's denominator; the strict precision counts it as a false positive. A
+furniture floor is scored against the plain floor's truth. Prints, per variant, a per-floor
+table and the issue's targets; the full reports (markdown, CSV, JSON, figures) go to
 ``benchmarks/out/buildings-<variant>/``.
 
 Targets (furniture off): room recall ≥ 0.85, room precision ≥ 0.85, door recall ≥ 0.8, every
@@ -69,6 +71,10 @@ def pooled(runs: Sequence[RunResult]) -> dict[str, float | None]:
     return {
         "room_recall": _ratio(_sum(ok, "rooms_matched"), _sum(ok, "truth_rooms")),
         "room_precision": _ratio(_sum(ok, "rooms_matched"), _sum(ok, "map_rooms_scored")),
+        "strict_room_precision": _ratio(
+            _sum(ok, "rooms_matched"),
+            _sum(ok, "map_rooms_scored") + _sum(ok, "map_room_pieces"),
+        ),
         "coverage": _ratio(_sum(ok, "rooms_entered"), _sum(ok, "truth_rooms")),
         "entered_recall": _ratio(_sum(ok, "entered_matched"), _sum(ok, "rooms_entered")),
         "door_recall": _ratio(_sum(ok, "doors_matched"), _sum(ok, "truth_doors")),
@@ -89,10 +95,10 @@ def _f(value: float | None, digits: int = 2) -> str:
 def table(report: Report) -> tuple[list[str], dict[str, Any]]:
     """The per-floor lines of a report and the pooled figures."""
     lines = [
-        f"| {'floor':26} | rooms | doors | map rooms | room R | room P | entered | entered R "
-        "| door R | door P | all rooms R | all doors R | finished | events | CPU s (max) "
-        "| pose m |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        f"| {'floor':26} | rooms | doors | map rooms | room R | room P | room P strict "
+        "| entered | entered R | door R | door P | all rooms R | all doors R | finished "
+        "| events | CPU s (max) | pose m |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for world in report.worlds:
         ok = [r for r in world.runs if r.ok]
@@ -107,7 +113,7 @@ def table(report: Report) -> tuple[list[str], dict[str, Any]]:
         lines.append(
             f"| {world.name:26} | {ok[0].row['truth_rooms']} | {ok[0].row['truth_doors']} | "
             f"{_f(m['map_rooms'], 1)} | {_f(p['room_recall'])} | {_f(p['room_precision'])} | "
-            f"{_f(p['coverage'])} | {_f(p['entered_recall'])} | "
+            f"{_f(p['strict_room_precision'])} | {_f(p['coverage'])} | {_f(p['entered_recall'])} | "
             f"{_f(p['door_recall'])} | {_f(p['door_precision'])} | "
             f"{_f(p['all_room_recall'])} | {_f(p['all_door_recall'])} | "
             f"{finished}/{len(world.runs)} | {_f(m['events'], 0)} | {_f(m['cpu_s'], 1)} "
@@ -129,7 +135,8 @@ def table(report: Report) -> tuple[list[str], dict[str, Any]]:
         totals["costliest_cpu_s"] = float(costly.row["cpu_s"])
     lines.append(
         f"| {'all (pooled)':26} | | | | {_f(totals['room_recall'])} | "
-        f"{_f(totals['room_precision'])} | {_f(totals['coverage'])} | "
+        f"{_f(totals['room_precision'])} | {_f(totals['strict_room_precision'])} | "
+        f"{_f(totals['coverage'])} | "
         f"{_f(totals['entered_recall'])} | {_f(totals['door_recall'])} | "
         f"{_f(totals['door_precision'])} | {_f(totals['all_room_recall'])} | "
         f"{_f(totals['all_door_recall'])} | {totals['finished']}/{totals['runs']} | | | |"
@@ -144,6 +151,10 @@ def verdict(totals: dict[str, Any]) -> list[str]:
         value = totals.get(key)
         ok = value is not None and value >= target
         out.append(f"  {key:16} {_f(value):>6}  target >= {target:.2f}  {'PASS' if ok else 'FAIL'}")
+    out.append(
+        f"  {'strict room P':16} {_f(totals.get('strict_room_precision')):>6}  the map rooms "
+        "lying mostly in unscored spaces (corridor legs) counted as false (no target)"
+    )
     out.append(
         f"  {'split':16} rooms entered {_f(totals.get('coverage'))} of the true, "
         f"{_f(totals.get('entered_recall'))} of those matched (no target)"

@@ -37,8 +37,10 @@ Rows
 scored truth: ``truth_rooms``, ``truth_doors``, ``rooms_matched`` (IoU ≥ 0.5, one to one),
 ``rooms_entered`` (true rooms the robot's true track came into), ``entered_matched`` (of
 those, the ones matched), ``map_rooms_scored`` (map rooms less those matching only ignored
-rooms: the precision's denominator), ``doors_matched`` (within 0.5 m), ``passages_scored``,
-``room_recall``, ``room_precision``, ``coverage`` (entered / true rooms), ``entered_recall``
+rooms and the pieces of ignored rooms: the precision's denominator), ``map_room_pieces`` (map
+rooms lying mostly in ignored rooms, such as a ring corridor's legs), ``doors_matched`` (within
+0.5 m), ``passages_scored``, ``room_recall``, ``room_precision``, ``strict_room_precision``
+(the pieces counted as false positives), ``coverage`` (entered / true rooms), ``entered_recall``
 (matched / entered), ``door_recall``, ``door_precision``, ``edge_recall``, ``edge_precision``,
 ``mean_centre_error_m``, ``mean_size_error_m``, ``mean_traced_centre_error_m`` (every map
 room against the true room the robot was in while mapping it); against every true room:
@@ -123,10 +125,12 @@ ROW_FIELDS = (
     "rooms_entered",
     "entered_matched",
     "map_rooms_scored",
+    "map_room_pieces",
     "doors_matched",
     "passages_scored",
     "room_recall",
     "room_precision",
+    "strict_room_precision",
     "coverage",
     "entered_recall",
     "door_recall",
@@ -313,12 +317,16 @@ def run_one(
         "entered_matched": len(set(scored.entered) & {m.truth_id for m in scored.matched})
         if known_track
         else None,
-        "map_rooms_scored": scored.n_map_rooms - len(scored.ignored_map_rooms)
+        "map_rooms_scored": scored.n_map_rooms
+        - len(scored.ignored_map_rooms)
+        - len(scored.piece_map_rooms)
         if has_truth
         else None,
+        "map_room_pieces": len(scored.piece_map_rooms) if has_truth else None,
         "doors_matched": len(scored.door_matches) if has_truth else None,
         "passages_scored": scored.n_passages - len(scored.ignored_passages) if has_truth else None,
         **_score_fields(scored if has_truth else None, ""),
+        "strict_room_precision": _num(scored.strict_room_precision) if has_truth else None,
         "coverage": _num(scored.coverage) if has_truth else None,
         "entered_recall": _num(scored.entered_recall) if has_truth else None,
         "edge_recall": _num(scored.edge_recall) if has_truth else None,

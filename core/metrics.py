@@ -55,7 +55,11 @@ Ignored truth
 :meth:`Truth.subset` keeps the rooms a benchmark scores (say, at least 4 m² and nearly
 rectangular) and remembers the others as *ignored*, with the doors that touch them. A map room
 that matches no kept room but would match an ignored one (IoU ≥ ``iou_threshold``) is neither a
-hit nor a false positive: it leaves the precision's denominator. Likewise an unmatched passage
+hit nor a false positive: it leaves the precision's denominator. So does a map room that matches
+no kept room and lies for at least :data:`PIECE_SHARE` of its area inside ignored rooms: a
+*piece* of a space the benchmark leaves out, such as one leg of a ring corridor, which an
+explorer of rectangles maps as several (``piece_map_rooms``). ``strict_room_precision`` counts
+the pieces as false positives. Likewise an unmatched passage
 (or wrong edge) within ``door_tolerance`` of an ignored door. So mapping a small room the
 benchmark leaves out never costs precision.
 
@@ -119,6 +123,9 @@ MAP_FORMAT = "roomgraph.map/1"
 WALLS = ("top", "bottom", "left", "right")
 #: Relative tolerance for "this polygon is a rectangle" (|cos| of a corner, collinearity).
 RECTANGLE_TOL = 1e-6
+#: A map room matched to nothing, this share of whose area lies inside ignored true rooms, is
+#: a piece of a space the benchmark leaves out (a corridor's leg): no false positive.
+PIECE_SHARE = 0.5
 
 
 # --------------------------------------------------------------------------------------------
@@ -1281,6 +1288,12 @@ class MapScore:
         True rooms no map room matched (misses).
     ignored_map_rooms : tuple of int
         Map rooms matching only an ignored true room.
+    piece_map_rooms : tuple of int
+        Map rooms matched to nothing, lying for at least :data:`PIECE_SHARE` of their area
+        inside ignored true rooms (and not in ``ignored_map_rooms``).
+    strict_room_precision : float or None
+        Matched / map rooms less ``ignored_map_rooms`` only: the pieces count as false
+        positives.
     mean_centre_error, median_centre_error : float or None, m
     mean_size_error, median_size_error : float or None, m
         Over the matches, of :attr:`RoomMatch.size_error`.
@@ -1329,6 +1342,8 @@ class MapScore:
     unmatched_map_rooms: tuple[int, ...]
     unmatched_truth_rooms: tuple[str, ...]
     ignored_map_rooms: tuple[int, ...]
+    piece_map_rooms: tuple[int, ...]
+    strict_room_precision: float | None
     mean_centre_error: float | None
     median_centre_error: float | None
     mean_size_error: float | None
@@ -1480,6 +1495,21 @@ def _entered(doc: _Map, truth: Truth) -> tuple[str, ...] | None:
     return tuple(out)
 
 
+def _share_inside(rect: FloatArray, polygons: Sequence[FloatArray]) -> float:
+    """The share of a (convex) map rectangle's area inside ``polygons`` (disjoint rooms)."""
+    area = abs(_signed_area(rect))
+    if area <= 0 or not polygons:
+        return 0.0
+    lo, hi = rect.min(axis=0), rect.max(axis=0)
+    inside = 0.0
+    for poly in polygons:
+        if (poly.max(axis=0) < lo).any() or (poly.min(axis=0) > hi).any():
+            continue
+        part = _clip(poly, rect)
+        inside += abs(_signed_area(part)) if len(part) >= 3 else 0.0
+    return inside / area
+
+
 def _iou_matrix(
     polygons: Sequence[FloatArray], rects: Sequence[FloatArray], boxes: FloatArray
 ) -> FloatArray:
@@ -1591,10 +1621,17 @@ def score_map(
         for i in range(len(rects))
         if i not in matched_rows and (ignored_iou[i] >= thr).any()
     )
+    pieces = tuple(
+        doc.rooms[i].id
+        for i in range(len(rects))
+        if i not in matched_rows
+        and doc.rooms[i].id not in ignored_rooms
+        and _share_inside(rects[i], truth.ignored_polygons) >= PIECE_SHARE
+    )
     unmatched_rooms = tuple(
         doc.rooms[i].id
         for i in range(len(rects))
-        if i not in matched_rows and doc.rooms[i].id not in ignored_rooms
+        if i not in matched_rows and doc.rooms[i].id not in ignored_rooms + pieces
     )
     truth_of = {doc.rooms[i].id: truth.room_ids[j] for i, j in pairs}
 
@@ -1672,7 +1709,7 @@ def score_map(
         door_tolerance=tol,
         n_map_rooms=len(doc.rooms),
         n_truth_rooms=truth.n_rooms,
-        room_precision=_ratio(len(pairs), len(doc.rooms) - len(ignored_rooms)),
+        room_precision=_ratio(len(pairs), len(doc.rooms) - len(ignored_rooms) - len(pieces)),
         room_recall=_ratio(len(pairs), truth.n_rooms),
         matched=tuple(sorted(matches, key=lambda m: m.map_id)),
         unmatched_map_rooms=unmatched_rooms,
@@ -1680,6 +1717,8 @@ def score_map(
             r for j, r in enumerate(truth.room_ids) if j not in matched_cols
         ),
         ignored_map_rooms=ignored_rooms,
+        piece_map_rooms=pieces,
+        strict_room_precision=_ratio(len(pairs), len(doc.rooms) - len(ignored_rooms)),
         mean_centre_error=_mean(centre),
         median_centre_error=_median(centre),
         mean_size_error=_mean(size),

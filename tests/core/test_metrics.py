@@ -535,6 +535,42 @@ def test_subset_ignores_left_out_rooms_and_their_doors() -> None:
     assert score.unmatched_map_rooms == ()
 
 
+def _room(i: int, x: float, y: float, width: float, height: float) -> dict[str, Any]:
+    return {"id": i, "x": x, "y": y, "width": width, "height": height, "theta": 0.0}
+
+
+def test_the_legs_of_an_unscored_corridor_are_pieces_not_false_rooms() -> None:
+    # An office (kept) beside an L-shaped corridor, 20 m by 12 m with 2 m legs (ignored: no
+    # rectangle). The map has the office, the corridor's two legs (IoU with the L 0.67 and
+    # 0.33: the first matches it, the second is a piece), a rectangle half in the short leg
+    # and half in the open between it and the office, and one far out in the open.
+    office = rectangle_polygon(5.0, 6.0, 4.0, 4.0, 0.0)
+    corridor = np.array([[0, 0], [20, 0], [20, 2], [2, 2], [2, 12], [0, 12]], dtype=np.float64)
+    truth = Truth(("office", "corridor"), (office, corridor)).subset(np.array([True, False]))
+    doc = _empty_map()
+    doc["rooms"] = [
+        _room(0, 5.0, 6.0, 4.0, 4.0),  # the office
+        _room(1, 10.0, 1.0, 20.0, 2.0),  # the long leg: matches the corridor
+        _room(2, 1.0, 7.0, 2.0, 10.0),  # the short leg: 20 of its 20 m² in the corridor
+        _room(3, 2.0, 6.0, 2.0, 2.0),  # x 1-3: half of it in the short leg (x < 2)
+        _room(4, 40.0, 40.0, 3.0, 3.0),  # nowhere: a false room
+    ]
+    score = score_map(doc, truth)
+    assert [m.map_id for m in score.matched] == [0]
+    assert score.ignored_map_rooms == (1,)
+    assert score.piece_map_rooms == (2, 3)
+    assert score.unmatched_map_rooms == (4,)
+    assert score.room_precision == pytest.approx(1 / 2)
+    assert score.strict_room_precision == pytest.approx(1 / 4)
+    # Less than half inside: not a piece.
+    doc["rooms"][3] = _room(3, 2.2, 6.0, 2.0, 2.0)  # 0.8 of its 2 m width in the leg
+    score = score_map(doc, truth)
+    assert score.piece_map_rooms == (2,)
+    assert score.unmatched_map_rooms == (3, 4)
+    assert score.room_precision == pytest.approx(1 / 3)
+    assert score.to_dict()["piece_map_rooms"] == [2]
+
+
 # --------------------------------------------------------------------------------------------
 # Pose
 
