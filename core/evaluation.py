@@ -749,6 +749,7 @@ _RUN_COLUMNS = (
     ("truth_rooms", "true rooms", 0),
     ("room_recall", "room R", 2),
     ("room_precision", "room P", 2),
+    ("strict_room_precision", "strict P", 2),
     ("coverage", "entered", 2),
     ("entered_recall", "entered R", 2),
     ("door_recall", "door R", 2),
@@ -791,7 +792,9 @@ def _report_md(
         "Map rooms match true rooms one to one at IoU ≥ 0.5, passages true doors within 0.5 m. "
         "Occupancy-map worlds are scored against their benchmark truth (rooms of at least "
         "4 m² filling at least 0.9 of their rectangle; the other rooms and their doors count "
-        "neither way); `metrics.csv` also scores them against every room (`all_*`). "
+        "neither way, and so does a map room lying mostly inside them, such as a ring "
+        "corridor's leg, which *strict P* counts as a false room); `metrics.csv` also scores "
+        "them against every room (`all_*`). "
         "*finished*: explored to completion within the budget. *entered*: the share of true "
         "rooms the robot's true track came into; *entered R*: the share of those a map room "
         "matched. *pose m*: final position error of the corrected pose, *odom m* of odometry. "
@@ -799,15 +802,16 @@ def _report_md(
         "",
         "## Summary",
         "",
-        "| world | runs | finished | room R | room P | entered | entered R | door R | door P "
-        "| pose m | odom m | CPU s |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| world | runs | finished | room R | room P | strict P | entered | entered R | door R "
+        "| door P | pose m | odom m | CPU s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in summaries:
         m = s.means
         lines.append(
             f"| {_md_escape(s.name)} | {m['ok']}/{m['runs']} | {_cell(m['finished'])} | "
             f"{_cell(m['room_recall'])} | {_cell(m['room_precision'])} | "
+            f"{_cell(m['strict_room_precision'])} | "
             f"{_cell(m['coverage'])} | {_cell(m['entered_recall'])} | "
             f"{_cell(m['door_recall'])} | {_cell(m['door_precision'])} | "
             f"{_cell(m['final_pose_error_corrected_m'])} | "

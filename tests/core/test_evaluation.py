@@ -127,6 +127,10 @@ def test_report_files(pooled: Report) -> None:
     assert traced is not None and float(rows[0]["mean_traced_centre_error_m"]) == traced
     assert "| traced m |" in md and f"| {traced:.2f} |" in md
     assert "| entered | entered R |" in md and float(rows[0]["coverage"]) == 1.0
+    # A plan's truth leaves no room out, so no map room is a piece of one.
+    assert "| room P | strict P |" in md
+    assert all(r["map_room_pieces"] == "0" for r in rows)
+    assert all(r["strict_room_precision"] == r["room_precision"] for r in rows)
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["format"] == "roomgraph.eval/1" and doc["seeds"] == SEEDS
     assert doc["timing_fields"] == list(TIMING_FIELDS)
@@ -280,6 +284,18 @@ def test_occupancy_world_is_scored_against_the_benchmark_truth(ipa: Path) -> Non
     scene = payload["scene"]
     assert len(scene["rooms"]) == 9 and len(scene["ignored_rooms"]) == 1
     assert len(scene["walls"]) > 50
+
+
+def test_the_legs_of_office_b_s_ring_corridor_are_pieces_not_false_rooms(ipa: Path) -> None:
+    # office_b's rooms stand around a corridor that rings a block: the benchmark leaves it
+    # out (no rectangle), and the explorer maps its legs as rectangles of their own.
+    row = run_one(str(ipa / "office_b.yaml"), 0)["row"]
+    assert row["status"] == "ok" and row["finished"], row["error"]
+    pieces, matched, scored = row["map_room_pieces"], row["rooms_matched"], row["map_rooms_scored"]
+    assert pieces >= 3  # 6 measured, four of them the legs round the block
+    assert row["room_precision"] == pytest.approx(matched / scored)
+    assert row["strict_room_precision"] == pytest.approx(matched / (scored + pieces))
+    assert row["room_precision"] - row["strict_room_precision"] >= 0.2  # 1.00 and 0.57 measured
 
 
 def test_furniture_floor_takes_its_truth_from_the_plain_floor(ipa: Path) -> None:
