@@ -55,13 +55,13 @@ Ignored truth
 :meth:`Truth.subset` keeps the rooms a benchmark scores (say, at least 4 m² and nearly
 rectangular) and remembers the others as *ignored*, with the doors that touch them. A map room
 that matches no kept room but would match an ignored one (IoU ≥ ``iou_threshold``) is neither a
-hit nor a false positive: it leaves the precision's denominator. So does a map room that matches
-no kept room and lies for at least :data:`PIECE_SHARE` of its area inside ignored rooms: a
-*piece* of a space the benchmark leaves out, such as one leg of a ring corridor, which an
-explorer of rectangles maps as several (``piece_map_rooms``). ``strict_room_precision`` counts
-the pieces as false positives. Likewise an unmatched passage
-(or wrong edge) within ``door_tolerance`` of an ignored door. So mapping a small room the
-benchmark leaves out never costs precision.
+hit nor a false positive: it leaves the precision's denominator. So does a map room that
+matches no kept room and lies for at least :data:`PIECE_SHARE` of its area inside ignored
+rooms: a *piece* of a space the benchmark leaves out, such as one leg of a ring corridor (an
+explorer of rectangles maps the ring as several; ``piece_map_rooms``). ``strict_room_precision``
+counts the pieces as false positives. Likewise an unmatched passage (or wrong edge) within
+``door_tolerance`` of an ignored door. So mapping a small room the benchmark leaves out never
+costs precision.
 
 Empty cases
 -----------
