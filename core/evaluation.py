@@ -239,6 +239,16 @@ def _score_fields(score: MapScore | None, prefix: str) -> dict[str, Any]:
     return {f"{prefix}{k}": _num(getattr(score, k)) for k in keys}
 
 
+def _room_status(scored: MapScore) -> dict[int, str]:
+    """What each map room counted as: ``matched``, ``ignored`` (it matches a room the truth
+    leaves out), ``piece`` (it lies mostly in such rooms) or ``false``."""
+    status = {m.map_id: "matched" for m in scored.matched}
+    status.update({i: "ignored" for i in scored.ignored_map_rooms})
+    status.update({i: "piece" for i in scored.piece_map_rooms})
+    status.update({i: "false" for i in scored.unmatched_map_rooms})
+    return status
+
+
 def run_one(
     world: str,
     seed: int,
@@ -265,8 +275,9 @@ def run_one(
     dict
         Plain JSON: ``row`` (:data:`ROW_FIELDS`), ``curve`` (distance, odometry and corrected
         position errors, at most :data:`CURVE_SAMPLES` samples), ``bins`` (errors binned by
-        :data:`BIN_M` of distance), ``map`` (rooms, passages and ``map_to_world``) and
-        ``scene``; all but ``row`` are ``None`` for a failed run.
+        :data:`BIN_M` of distance), ``map`` (rooms, each with its ``score``: ``"matched"``,
+        ``"ignored"``, ``"piece"``, ``"false"`` or, without truth, ``None``; passages and
+        ``map_to_world``) and ``scene``; all but ``row`` are ``None`` for a failed run.
     """
     out: dict[str, Any] = {"curve": None, "bins": None, "map": None, "scene": None}
     try:
@@ -353,9 +364,14 @@ def run_one(
             "corrected": [_num(v, 4) for v in pose.error_corrected[keep]],
         }
         out["bins"] = pose.error_vs_distance(BIN_M).to_dict()
+    status = _room_status(scored) if has_truth else {}
     out["map"] = {
         "rooms": [
-            {k: r[k] for k in ("id", "x", "y", "width", "height", "theta")} for r in result["rooms"]
+            {
+                **{k: r[k] for k in ("id", "x", "y", "width", "height", "theta")},
+                "score": status.get(r["id"]),
+            }
+            for r in result["rooms"]
         ],
         "passages": [
             {k: p[k] for k in ("id", "from", "to", "x", "y", "width")} for p in result["passages"]
@@ -975,13 +991,24 @@ def _ring_path(points: Sequence[Sequence[float]]) -> str:
     )
 
 
+#: A map room's score, as a map figure's tooltip says it.
+ROOM_SCORE_TEXT = {
+    "matched": "matched to a true room",
+    "ignored": "matching a room not scored",
+    "piece": "a piece of space not scored",
+    "false": "matching no true room",
+}
+
+
 def map_svg(map_part: Mapping[str, Any], scene: Mapping[str, Any], *, title: str = "") -> str:
     """The map over the truth, in the world frame, as an SVG document.
 
     Parameters
     ----------
     map_part : dict
-        ``rooms`` and ``passages`` of a SPEC §5 map (map frame) and its ``map_to_world``.
+        ``rooms`` and ``passages`` of a SPEC §5 map (map frame) and its ``map_to_world``; a
+        room's optional ``score`` (as :func:`run_one` gives it) goes into its tooltip, and a
+        ``"false"`` room is outlined dashed.
     scene : dict
         ``walls`` ((M, 2, 2) lists, m), ``rooms`` and ``ignored_rooms`` (rings, m),
         ``doors`` ((D, 2), m) and optionally ``start`` (a pose), world frame.
@@ -992,8 +1019,8 @@ def map_svg(map_part: Mapping[str, Any], scene: Mapping[str, Any], *, title: str
     str
         SVG 1.1 with a ``viewBox`` in metres (y up on the page: y is drawn as −y). True rooms
         scored are filled grey, ignored ones outlined dashed, walls dark grey, true doors grey
-        squares; the map's rectangles are coloured outlines with a light fill; explored
-        passages are black dots, unexplored ones hollow red.
+        squares; the map's rectangles are coloured outlines with a light fill (dashed: a false
+        room); explored passages are black dots, unexplored ones hollow red.
     """
     m2w = Pose2.from_dict(map_part.get("map_to_world", {"x": 0, "y": 0, "theta": 0}))
     rects = []
@@ -1055,10 +1082,13 @@ def map_svg(map_part: Mapping[str, Any], scene: Mapping[str, Any], *, title: str
     out.append("</g>")
     out.append(f'<g id="map-rooms" stroke-width="{_f(2.5 * line)}" fill-opacity="0.18">')
     for room, corners, colour in rects:
+        score = room.get("score")
+        dashed = f' stroke-dasharray="{_f(5 * line)} {_f(3 * line)}"' if score == "false" else ""
+        note = f", {ROOM_SCORE_TEXT.get(score, score)}" if score is not None else ""
         out.append(
-            f'<path d="{_ring_path(corners.tolist())}" stroke="{colour}" fill="{colour}">'
+            f'<path d="{_ring_path(corners.tolist())}" stroke="{colour}" fill="{colour}"{dashed}>'
             f"<title>space {escape(str(room['id']))}: {float(room['width']):.2f} × "
-            f"{float(room['height']):.2f} m</title></path>"
+            f"{float(room['height']):.2f} m{escape(str(note))}</title></path>"
         )
     out.append("</g>")
     dot = max(0.1, span / 200)
@@ -1085,7 +1115,7 @@ def map_svg(map_part: Mapping[str, Any], scene: Mapping[str, Any], *, title: str
         )
     legend = (
         "grey: true rooms and walls · dashed: not scored · squares: true doors · colour: map "
-        "spaces · dots: passages (hollow: unexplored) · +: start"
+        "spaces (dashed: false) · dots: passages (hollow: unexplored) · +: start"
     )
     y_text = y0 + 1.0 * font
     for text, size in ((title, font), (legend, 0.7 * font)):

@@ -153,6 +153,17 @@ def test_map_figure_draws_truth_and_map(pooled: Report) -> None:
     assert len(groups["map-rooms"]) == len(first.map["rooms"])
     assert len(groups["passages"]) == len(first.map["passages"])
     assert root.find(f"{SVG}path[@id='walls']") is not None
+    # Each map room says what it counted as; a plan's truth leaves out no room.
+    scores = [room["score"] for room in first.map["rooms"]]
+    assert set(scores) <= {"matched", "false"}
+    assert scores.count("matched") == first.row["rooms_matched"]
+    titles = [path.findtext(f"{SVG}title") or "" for path in groups["map-rooms"]]
+    assert sum("matched to a true room" in t for t in titles) == scores.count("matched")
+
+
+def _map_rooms(root: ET.Element) -> list[ET.Element]:
+    (group,) = [g for g in root.iter(f"{SVG}g") if g.get("id") == "map-rooms"]
+    return list(group)
 
 
 def test_figures_of_hand_made_data_are_well_formed() -> None:
@@ -163,6 +174,14 @@ def test_figures_of_hand_made_data_are_well_formed() -> None:
     }
     scene = {"walls": [[[4.0, 4.5], [6.0, 4.5]]], "rooms": [], "doors": [[6.0, 5.0]]}
     root = ET.fromstring(map_svg(part, scene, title="a & b <c>"))
+    # The one map room: without a score drawn solid, as a false room dashed.
+    (room,) = _map_rooms(root)
+    assert room.get("stroke-dasharray") is None
+    assert room.findtext(f"{SVG}title") == "space 0: 2.00 × 1.00 m"
+    part["rooms"][0]["score"] = "false"
+    (room,) = _map_rooms(ET.fromstring(map_svg(part, scene)))
+    assert room.get("stroke-dasharray") is not None
+    assert room.findtext(f"{SVG}title") == "space 0: 2.00 × 1.00 m, matching no true room"
     x0, y0, w, h = (float(v) for v in root.get("viewBox", "").split())
     assert x0 < 4.0 and x0 + w > 6.0 and y0 < -5.5 < y0 + h  # y is drawn flipped
     chart = ET.fromstring(
@@ -289,13 +308,17 @@ def test_occupancy_world_is_scored_against_the_benchmark_truth(ipa: Path) -> Non
 def test_the_legs_of_office_b_s_ring_corridor_are_pieces_not_false_rooms(ipa: Path) -> None:
     # office_b's rooms stand around a corridor that rings a block: the benchmark leaves it
     # out (no rectangle), and the explorer maps its legs as rectangles of their own.
-    row = run_one(str(ipa / "office_b.yaml"), 0)["row"]
+    payload = run_one(str(ipa / "office_b.yaml"), 0)
+    row = payload["row"]
     assert row["status"] == "ok" and row["finished"], row["error"]
     pieces, matched, scored = row["map_room_pieces"], row["rooms_matched"], row["map_rooms_scored"]
     assert pieces >= 3  # 6 measured, four of them the legs round the block
     assert row["room_precision"] == pytest.approx(matched / scored)
     assert row["strict_room_precision"] == pytest.approx(matched / (scored + pieces))
     assert row["room_precision"] - row["strict_room_precision"] >= 0.2  # 1.00 and 0.57 measured
+    # The map figure's rooms say so, one by one.
+    scores = [room["score"] for room in payload["map"]["rooms"]]
+    assert scores.count("piece") == pieces and scores.count("matched") == matched
 
 
 def test_furniture_floor_takes_its_truth_from_the_plain_floor(ipa: Path) -> None:
