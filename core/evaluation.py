@@ -9,7 +9,8 @@ folder:
 * ``metrics.csv`` and ``metrics.json``: one row per run (:data:`ROW_FIELDS`), the JSON also
   with the per-world means and each run's pose error binned by distance;
 * ``figures/<world>_map.svg``: the first seed's map over the truth (true rooms and walls in
-  grey, map rectangles in colour, passages as dots) in the world frame, and
+  grey, map rectangles in colour, dashed where they match no true room, passages as dots) in
+  the world frame, and
   ``figures/<world>_pose.svg``: the position error of odometry and of the corrected pose
   against the distance travelled, every seed.
 
