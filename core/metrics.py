@@ -1628,10 +1628,11 @@ def score_map(
         and doc.rooms[i].id not in ignored_rooms
         and _share_inside(rects[i], truth.ignored_polygons) >= PIECE_SHARE
     )
+    left_out = set(ignored_rooms) | set(pieces)
     unmatched_rooms = tuple(
         doc.rooms[i].id
         for i in range(len(rects))
-        if i not in matched_rows and doc.rooms[i].id not in ignored_rooms + pieces
+        if i not in matched_rows and doc.rooms[i].id not in left_out
     )
     truth_of = {doc.rooms[i].id: truth.room_ids[j] for i, j in pairs}
 
