@@ -122,6 +122,8 @@ def table(report: Report) -> tuple[list[str], dict[str, Any]]:
     ok_runs = [r for r in report.runs if r.ok]
     totals: dict[str, Any] = dict(pooled(ok_runs))
     totals["finished"] = sum(bool(r.row["finished"]) for r in ok_runs)
+    totals["passages_unreached"] = int(_sum(ok_runs, "passages_unreached"))
+    totals["passages_failed"] = int(_sum(ok_runs, "passages_failed"))
     totals["runs"] = len(report.runs)
     totals["errors"] = len(report.errors)
     explored = [w for w in report.worlds if any(r.ok for r in w.runs)]
@@ -158,6 +160,10 @@ def verdict(totals: dict[str, Any]) -> list[str]:
     out.append(
         f"  {'split':16} rooms entered {_f(totals.get('coverage'))} of the true, "
         f"{_f(totals.get('entered_recall'))} of those matched (no target)"
+    )
+    out.append(
+        f"  {'doors given up':16} {totals['passages_unreached']} never reached (the robot lost, "
+        f"or no way back), {totals['passages_failed']} failed at the door (no target)"
     )
     done = totals["finished"] == totals["runs"]
     out.append(

@@ -34,7 +34,10 @@ Rows
 ``world`` (as given), ``name``, ``seed``, ``status`` (``"ok"``, ``"error"``), ``error``;
 ``finished`` (explored to completion, not stopped by the step budget), ``reason``, ``events``,
 ``distance_m``, ``floor_area_m2`` (the plan's rooms, or the map's free cells); ``truth``
-(``"plan"``, ``"benchmark"``, ``"none"``), ``map_rooms``, ``map_passages``; against the
+(``"plan"``, ``"benchmark"``, ``"none"``), ``map_rooms``, ``map_passages``,
+``passages_unreached`` and ``passages_failed`` (passages the explorer gave up: the robot never
+got near the door, lost or with no way back to its space; or it got to the door and could not
+get through); against the
 scored truth: ``truth_rooms``, ``truth_doors``, ``rooms_matched`` (IoU ≥ 0.5, one to one),
 ``rooms_entered`` (true rooms the robot's true track came into), ``entered_matched`` (of
 those, the ones matched), ``map_rooms_scored`` (map rooms less those matching only ignored
@@ -120,6 +123,8 @@ ROW_FIELDS = (
     "truth",
     "map_rooms",
     "map_passages",
+    "passages_unreached",
+    "passages_failed",
     "truth_rooms",
     "truth_doors",
     "rooms_matched",
@@ -322,6 +327,8 @@ def run_one(
         "truth": loaded.truth_kind,
         "map_rooms": len(result["rooms"]),
         "map_passages": len(result["passages"]),
+        "passages_unreached": explorer.counters["passages_unreached"],
+        "passages_failed": explorer.counters["passages_failed"],
         "truth_rooms": scored.n_truth_rooms if has_truth else None,
         "truth_doors": scored.n_truth_doors if has_truth else None,
         "rooms_matched": len(scored.matched) if has_truth else None,
@@ -771,6 +778,8 @@ _RUN_COLUMNS = (
     ("entered_recall", "entered R", 2),
     ("door_recall", "door R", 2),
     ("door_precision", "door P", 2),
+    ("passages_unreached", "doors unreached", 0),
+    ("passages_failed", "doors failed", 0),
     ("mean_centre_error_m", "centre m", 2),
     ("mean_traced_centre_error_m", "traced m", 2),
     ("final_pose_error_corrected_m", "pose m", 2),
@@ -814,7 +823,9 @@ def _report_md(
         "them against every room (`all_*`). "
         "*finished*: explored to completion within the budget. *entered*: the share of true "
         "rooms the robot's true track came into; *entered R*: the share of those a map room "
-        "matched. *pose m*: final position error of the corrected pose, *odom m* of odometry. "
+        "matched. *doors unreached*: passages given up because the robot never got near them "
+        "(lost, or no way back to their space); *doors failed*: given up at the door. "
+        "*pose m*: final position error of the corrected pose, *odom m* of odometry. "
         "CPU time is the exploration's.",
         "",
         "## Summary",

@@ -596,6 +596,11 @@ class Explorer:
             "corrections": 0,
             "collisions": 0,
             "traversals": 0,
+            # Passages given up: the robot never got near the door (it could not get back
+            # to the door's space, or it was lost there), or it got to the door and could
+            # not get through.
+            "passages_unreached": 0,
+            "passages_failed": 0,
         }
         self._frame = Pose2.identity()  # the first space's frame in the mapper's frame
         self._from_mapper = self._frame.inverse()  # mapper frame -> map frame
@@ -2638,6 +2643,8 @@ class Explorer:
                 if self._try_later(passage):
                     continue
             if not ok:
+                near = reached and self._approached
+                self.counters["passages_failed" if near else "passages_unreached"] += 1
                 self.map = self.map.with_passage(replace(passage, traversable=False))
                 yield self._event("passage_found", {"passage": self._passage_dict(passage.id)})
                 continue

@@ -321,6 +321,20 @@ def test_the_legs_of_office_b_s_ring_corridor_are_pieces_not_false_rooms(ipa: Pa
     assert scores.count("piece") == pieces and scores.count("matched") == matched
 
 
+def test_the_passages_given_up_are_counted_by_why(ipa: Path) -> None:
+    # On lab_b seed 0 the robot loses its way back to some spaces (their doors are dropped
+    # unreached) and fails at a couple of doors it did get to.
+    payload = run_one(str(ipa / "lab_b_scan.yaml"), 0)
+    row = payload["row"]
+    assert row["status"] == "ok" and row["finished"], row["error"]
+    unreached, failed = row["passages_unreached"], row["passages_failed"]
+    assert unreached >= 3 and failed >= 1  # 8 and 2 measured
+    # A finished run leaves no passage in its queue: every one still leading nowhere was
+    # given up, for one reason or the other.
+    open_ = [p for p in payload["map"]["passages"] if p["to"] is None]
+    assert unreached + failed == len(open_)
+
+
 def test_furniture_floor_takes_its_truth_from_the_plain_floor(ipa: Path) -> None:
     plain = run_one(str(ipa / "lab_b_scan.yaml"), 0, max_events=50)["row"]
     furnished = run_one(str(ipa / "lab_b_scan_furnitures.yaml"), 0, max_events=50)["row"]
