@@ -41,6 +41,7 @@ def panel_markdown(panel: Panel, status: str) -> str:
         else f"{panel.rooms_matched} of {panel.rooms_true} true rooms"
     )
     space = "–" if panel.space is None else str(panel.space)
+    passages = str(panel.passages) + (f" ({panel.given_up} given up)" if panel.given_up else "")
     return "\n".join(
         [
             f"**{panel.plan or 'no plan'}** · {status or '–'}",
@@ -52,7 +53,7 @@ def panel_markdown(panel: Panel, status: str) -> str:
             f"| phase | {panel.phase} (space {space}) |",
             f"| events | {panel.seq + 1} |",
             f"| spaces found | {panel.spaces} |",
-            f"| passages found | {panel.passages} |",
+            f"| passages found | {passages} |",
             f"| pose corrections | {panel.corrections} |",
             f"| pose error (corrected) | {_metres(panel.pose_error)} |",
             f"| pose error (odometry) | {_metres(panel.odometry_error)} |",

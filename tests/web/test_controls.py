@@ -40,6 +40,12 @@ def test_the_live_panel_names_every_number() -> None:
         assert expected in text, expected
 
 
+def test_the_live_panel_says_how_many_passages_were_given_up() -> None:
+    assert "| passages found | 11 (2 given up) |" in panel_markdown(
+        Panel(passages=11, given_up=2), "done"
+    )
+
+
 def test_an_empty_panel_shows_dashes() -> None:
     text = panel_markdown(Panel(), "")
     assert "no plan" in text and "| pose error (corrected) | – |" in text
