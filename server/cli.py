@@ -31,7 +31,7 @@ from core.metrics import score_map
 from core.robot import ROBOT_RADIUS
 from core.scenario import Scenario, load_scenario
 from core.validate import read_limited
-from server.eval_cli import add_eval_parser
+from server.eval_cli import add_compare_parser, add_eval_parser
 
 EXIT_BAD_INPUT = 2
 #: Stopped by Ctrl-C (SIGINT), as a shell reports it: 128 + the signal's number.
@@ -308,6 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
     serve.set_defaults(run=_serve)
 
     add_eval_parser(sub, UsageError)
+    add_compare_parser(sub, UsageError)
     return parser
 
 

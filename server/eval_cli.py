@@ -24,6 +24,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
+from core.compare import SAMPLES, compare, comparison_markdown, load_eval
 from core.evaluation import MAX_SEEDS, RunResult, evaluate
 from core.floorplan import builtin_names
 
@@ -178,6 +179,46 @@ def add_eval_parser(
             if error is None:
                 raise
             raise error(str(exc)) from None
+
+    parser.set_defaults(run=handler)
+    return parser
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    """Run ``roomgraph compare``: the table on stdout, status 0.
+
+    Raises
+    ------
+    ValueError
+        An evaluation that does not load, or two with no run in common (one sentence).
+    """
+    before, after = load_eval(args.before), load_eval(args.after)
+    result = compare(before, after, samples=args.samples, seed=args.seed)
+    sys.stdout.write(comparison_markdown(result))
+    return 0
+
+
+def add_compare_parser(
+    subparsers: Any, error: Callable[[str], Exception] | None = None
+) -> argparse.ArgumentParser:
+    """Register ``compare`` on a ``roomgraph`` command line (``error`` as for
+    :func:`add_eval_parser`)."""
+    parser: argparse.ArgumentParser = subparsers.add_parser(
+        "compare",
+        help="compare two eval outputs run by run, with bootstrap intervals over seeds",
+    )
+    parser.add_argument("before", help="an eval output folder, or its metrics.json")
+    parser.add_argument("after", help="another, with runs of the same worlds and seeds")
+    parser.add_argument("--samples", type=int, default=SAMPLES, help=f"bootstrap draws ({SAMPLES})")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the draws (0)")
+
+    def handler(args: argparse.Namespace) -> int:
+        try:
+            return run_compare(args)
+        except ValueError as exc:
+            if error is None:
+                raise
+            raise error(f"compare: {exc}") from None
 
     parser.set_defaults(run=handler)
     return parser
