@@ -193,6 +193,13 @@ def main() -> int:
     parser.add_argument(
         "--variants", nargs="*", default=["plain", "furnitures"], choices=["plain", "furnitures"]
     )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=OUT,
+        help="folder of the reports, one buildings-VARIANT folder each (benchmarks/out); "
+        "keep one per version of the code to compare them with `roomgraph compare`",
+    )
     args = parser.parse_args()
     if not IPA.is_dir():
         print(f"no ipa data at {IPA}: the benchmark needs ../shared/data", file=sys.stderr)
@@ -215,7 +222,7 @@ def main() -> int:
             worlds,
             seeds=args.seeds,
             workers=args.workers,
-            out_dir=OUT / f"buildings-{variant}",
+            out_dir=args.out / f"buildings-{variant}",
             progress=progress,
             max_events=args.max_events,
         )
