@@ -41,7 +41,9 @@ def panel_markdown(panel: Panel, status: str) -> str:
         else f"{panel.rooms_matched} of {panel.rooms_true} true rooms"
     )
     space = "–" if panel.space is None else str(panel.space)
-    passages = str(panel.passages) + (f" ({panel.given_up} given up)" if panel.given_up else "")
+    passages = str(panel.passages) + (
+        f" ({panel.blocked} not traversable)" if panel.blocked else ""
+    )
     return "\n".join(
         [
             f"**{panel.plan or 'no plan'}** · {status or '–'}",

@@ -142,9 +142,9 @@ class Panel:
     done: bool = False
     spaces: int = 0
     passages: int = 0
-    #: Passages the explorer gave up (not traversable): it never got near them, or could
-    #: not get through.
-    given_up: int = 0
+    #: Passages not traversable: too narrow for the robot, or given up by the explorer
+    #: (it never got near them, or could not get through).
+    blocked: int = 0
     corrections: int = 0
     pose_error: float | None = None
     odometry_error: float | None = None
@@ -385,7 +385,7 @@ class ViewState:
     def _count(self) -> None:
         self.panel.spaces = len(self.final_rooms)
         self.panel.passages = len(self.passages)
-        self.panel.given_up = sum(not p.get("traversable", True) for p in self.passages.values())
+        self.panel.blocked = sum(not p.get("traversable", True) for p in self.passages.values())
 
     def _update_pose_error(self) -> None:
         p = self.panel

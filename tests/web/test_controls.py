@@ -40,9 +40,9 @@ def test_the_live_panel_names_every_number() -> None:
         assert expected in text, expected
 
 
-def test_the_live_panel_says_how_many_passages_were_given_up() -> None:
-    assert "| passages found | 11 (2 given up) |" in panel_markdown(
-        Panel(passages=11, given_up=2), "done"
+def test_the_live_panel_says_how_many_passages_are_not_traversable() -> None:
+    assert "| passages found | 11 (2 not traversable) |" in panel_markdown(
+        Panel(passages=11, blocked=2), "done"
     )
 
 

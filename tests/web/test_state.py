@@ -135,15 +135,15 @@ def test_passages_corrections_phases_and_done() -> None:
     assert state.corrected_pose == Pose2(0.5, 0.0, 0.0)
 
 
-def test_a_passage_given_up_is_counted_when_its_update_comes() -> None:
+def test_a_passage_given_up_counts_as_not_traversable_when_its_update_comes() -> None:
     state = fresh()
     state.apply_event(event(0, "passage_found", passage=passage(0, 0, None, "top", 1.5, 1.5)))
     state.apply_event(event(1, "passage_found", passage=passage(1, 0, None, "left", -4, 0.0)))
-    assert (state.panel.passages, state.panel.given_up) == (2, 0)
+    assert (state.panel.passages, state.panel.blocked) == (2, 0)
     # The explorer gives the first up: the same passage again, no longer traversable.
     dropped = {**passage(0, 0, None, "top", 1.5, 1.5), "traversable": False}
     state.apply_event(event(2, "passage_found", passage=dropped))
-    assert (state.panel.passages, state.panel.given_up) == (2, 1)
+    assert (state.panel.passages, state.panel.blocked) == (2, 1)
 
 
 def test_unknown_or_malformed_events_are_ignored() -> None:
