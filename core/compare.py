@@ -42,8 +42,9 @@ METRICS = (
     ("door R", "doors_matched", "truth_doors"),
     ("entered", "rooms_entered", "truth_rooms"),
 )
-#: Bootstrap draws behind each interval.
+#: Bootstrap draws behind each interval, and the most a comparison takes.
 SAMPLES = 2000
+MAX_SAMPLES = 100_000
 #: Share of the draws the interval leaves out, half at either end.
 ALPHA = 0.05
 
@@ -177,7 +178,7 @@ def compare(
     before, after : mapping
         (world name, seed) → row, as :func:`load_eval` returns.
     samples : int
-        Bootstrap draws (≥ 100).
+        Bootstrap draws, 100 to :data:`MAX_SAMPLES`.
     seed : int
         Seed of the draws: the same inputs give the same intervals.
 
@@ -186,8 +187,14 @@ def compare(
     ValueError
         ``samples`` out of range, or no run explored without error in both.
     """
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 100:
-        raise ValueError(f"samples must be a whole number >= 100, got {samples!r}")
+    if (
+        isinstance(samples, bool)
+        or not isinstance(samples, int)
+        or not 100 <= samples <= MAX_SAMPLES
+    ):
+        raise ValueError(
+            f"samples must be a whole number from 100 to {MAX_SAMPLES}, got {samples!r}"
+        )
     ok = {
         run
         for run in before

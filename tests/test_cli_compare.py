@@ -75,4 +75,4 @@ def test_compare_refuses_too_few_samples(
 ) -> None:
     before, after = evals
     assert main(["compare", str(before), str(after), "--samples", "5"]) == 2
-    assert "samples must be a whole number >= 100" in capsys.readouterr().err
+    assert "samples must be a whole number from 100 to 100000" in capsys.readouterr().err

@@ -102,8 +102,10 @@ def test_a_metric_with_nothing_to_pool_is_blank() -> None:
 def test_no_run_in_common_is_refused() -> None:
     with pytest.raises(ValueError, match="no run in common"):
         compare(BEFORE, runs(row("z", 0, 1)), samples=200)
-    with pytest.raises(ValueError, match="samples must be a whole number >= 100"):
+    with pytest.raises(ValueError, match="samples must be a whole number from 100 to 100000"):
         compare(BEFORE, BEFORE, samples=10)
+    with pytest.raises(ValueError, match="from 100 to 100000, got 1000000"):
+        compare(BEFORE, BEFORE, samples=1_000_000)
 
 
 def write(path: Path, doc: object) -> Path:
