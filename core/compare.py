@@ -64,6 +64,9 @@ class Change:
     after: float | None
     low: float | None
     high: float | None
+    #: The 95 % intervals of ``before`` and of ``after`` themselves, from the same draws.
+    before_interval: tuple[float, float] | None = None
+    after_interval: tuple[float, float] | None = None
 
     @property
     def change(self) -> float | None:
@@ -142,16 +145,16 @@ def _ratios(sums: np.ndarray) -> np.ndarray:
 def _changes(before: np.ndarray, after: np.ndarray, draws: np.ndarray | None) -> tuple[Change, ...]:
     """Pooled changes of runs (rows of counts); ``draws``: (samples, runs) resampled indices."""
     b, a = _ratios(before.sum(axis=0)), _ratios(after.sum(axis=0))
+    drawn_b = _ratios(before[draws].sum(axis=1)) if draws is not None else None
+    drawn_a = _ratios(after[draws].sum(axis=1)) if draws is not None else None
     out = []
     for k, (name, _, _) in enumerate(METRICS):
         lo = hi = None
-        if draws is not None and math.isfinite(b[k]) and math.isfinite(a[k]):
-            diff = (
-                _ratios(after[draws].sum(axis=1))[:, k] - _ratios(before[draws].sum(axis=1))[:, k]
-            )
-            diff = diff[np.isfinite(diff)]
-            if len(diff):
-                lo, hi = (float(q) for q in np.quantile(diff, [ALPHA / 2, 1 - ALPHA / 2]))
+        levels: list[tuple[float, float] | None] = [None, None]
+        if drawn_b is not None and drawn_a is not None:
+            if math.isfinite(b[k]) and math.isfinite(a[k]):
+                lo, hi = _interval(drawn_a[:, k] - drawn_b[:, k]) or (None, None)
+            levels = [_interval(drawn[:, k]) for drawn in (drawn_b, drawn_a)]
         out.append(
             Change(
                 name,
@@ -159,9 +162,19 @@ def _changes(before: np.ndarray, after: np.ndarray, draws: np.ndarray | None) ->
                 float(a[k]) if math.isfinite(a[k]) else None,
                 lo,
                 hi,
+                *levels,
             )
         )
     return tuple(out)
+
+
+def _interval(values: np.ndarray) -> tuple[float, float] | None:
+    """The central 1 − :data:`ALPHA` of the finite ``values``; None if there are none."""
+    finite = values[np.isfinite(values)]
+    if not len(finite):
+        return None
+    lo, hi = np.quantile(finite, [ALPHA / 2, 1 - ALPHA / 2])
+    return float(lo), float(hi)
 
 
 def compare(
@@ -257,6 +270,19 @@ def comparison_markdown(comparison: Comparison) -> str:
     ]
     lines += [_row(name, runs, changes) for name, runs, changes in comparison.worlds]
     lines.append(_row("**all (pooled)**", comparison.runs, comparison.pooled))
+    lines += [
+        "",
+        "Pooled, each evaluation on its own, with its 95 % interval (its seeds drawn again):",
+        "",
+        "| metric | before | after |",
+        "|---|---|---|",
+    ]
+    for c in comparison.pooled:
+        cells = [
+            _cell(value) + ("" if span is None else f" [{_cell(span[0])}, {_cell(span[1])}]")
+            for value, span in ((c.before, c.before_interval), (c.after, c.after_interval))
+        ]
+        lines.append(f"| {c.metric} | " + " | ".join(cells) + " |")
     if comparison.left_out:
         lines += [
             "",

@@ -48,6 +48,9 @@ def test_the_same_evaluation_twice_changes_nothing() -> None:
     assert pooled["room P"].before == pytest.approx(50 / 70)
     assert pooled["door R"].before == pytest.approx(20 / 40)
     assert pooled["entered"].before == pytest.approx(60 / 100)
+    # Every run of a world is alike: each draw pools to the same figures.
+    assert pooled["room R"].before_interval == pytest.approx((0.5, 0.5))
+    assert pooled["room R"].after_interval == pytest.approx((0.5, 0.5))
 
 
 def test_one_room_more_on_every_run_of_a_world() -> None:
@@ -73,6 +76,13 @@ def test_a_gain_on_one_seed_only_is_not_told_from_chance() -> None:
     # A draw holds that run zero times (about a third of the draws: (4/5)^5) or more.
     assert recall.low == pytest.approx(0.0) and recall.high >= 0.1
     assert "(+0.050 [+0.000," in comparison_markdown(compare(BEFORE, after, samples=2000))
+    # The level after the gain spreads with the draws; before it, none.
+    assert recall.before_interval == pytest.approx((0.5, 0.5))
+    assert recall.after_interval is not None
+    assert recall.after_interval[0] == pytest.approx(0.5) and recall.after_interval[1] >= 0.6
+    assert "| room R | 0.500 [0.500, 0.500] | 0.550 [0.500, " in comparison_markdown(
+        compare(BEFORE, after, samples=2000)
+    )
 
 
 def test_the_intervals_repeat_for_one_seed_and_move_with_another() -> None:
