@@ -142,19 +142,16 @@ def _ratios(sums: np.ndarray) -> np.ndarray:
         return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan)
 
 
-def _changes(before: np.ndarray, after: np.ndarray, draws: np.ndarray | None) -> tuple[Change, ...]:
+def _changes(before: np.ndarray, after: np.ndarray, draws: np.ndarray) -> tuple[Change, ...]:
     """Pooled changes of runs (rows of counts); ``draws``: (samples, runs) resampled indices."""
     b, a = _ratios(before.sum(axis=0)), _ratios(after.sum(axis=0))
-    drawn_b = _ratios(before[draws].sum(axis=1)) if draws is not None else None
-    drawn_a = _ratios(after[draws].sum(axis=1)) if draws is not None else None
+    drawn_b, drawn_a = _ratios(before[draws].sum(axis=1)), _ratios(after[draws].sum(axis=1))
     out = []
     for k, (name, _, _) in enumerate(METRICS):
         lo = hi = None
-        levels: list[tuple[float, float] | None] = [None, None]
-        if drawn_b is not None and drawn_a is not None:
-            if math.isfinite(b[k]) and math.isfinite(a[k]):
-                lo, hi = _interval(drawn_a[:, k] - drawn_b[:, k]) or (None, None)
-            levels = [_interval(drawn[:, k]) for drawn in (drawn_b, drawn_a)]
+        if math.isfinite(b[k]) and math.isfinite(a[k]):
+            lo, hi = _interval(drawn_a[:, k] - drawn_b[:, k]) or (None, None)
+        levels = [_interval(drawn[:, k]) for drawn in (drawn_b, drawn_a)]
         out.append(
             Change(
                 name,
@@ -219,7 +216,8 @@ def compare(
             "by world name and seed)"
         )
     left_out = len(set(before) | set(after)) - len(ok)
-    names = list(dict.fromkeys(name for name, _ in before if any(r[0] == name for r in ok)))
+    paired = {name for name, _ in ok}
+    names = list(dict.fromkeys(name for name, _ in before if name in paired))
     rng = np.random.default_rng(seed)
     worlds = []
     all_b, all_a, all_draws, offset = [], [], [], 0
