@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from core.evaluation import EVAL_FORMAT
+from core.evaluation import EVAL_FORMAT, settings_text
 
 #: The pooled metrics: (name, numerator field, denominator field) of the rows.
 METRICS = (
@@ -85,6 +85,38 @@ class Comparison:
     left_out: int
 
 
+def _eval_doc(path: str | Path) -> tuple[Path, dict[str, Any]]:
+    """The ``metrics.json`` of an evaluation (a folder or the file) and its parsed content."""
+    p = Path(path)
+    file = p / "metrics.json" if p.is_dir() else p
+    if not file.is_file():
+        where = f"no metrics.json in {p}" if p.is_dir() else f"no such file: {p}"
+        raise ValueError(f"{where} (give a roomgraph eval folder or its metrics.json)")
+    try:
+        doc = json.loads(file.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{file}: not readable as JSON ({exc})") from None
+    if not isinstance(doc, dict) or doc.get("format") != EVAL_FORMAT:
+        raise ValueError(f"{file}: not the metrics of a roomgraph eval (format {EVAL_FORMAT})")
+    return file, doc
+
+
+def load_settings(path: str | Path) -> dict[str, Any]:
+    """The exploration settings an evaluation changed from the defaults (``{}`` for none, and
+    for an evaluation written before they were recorded).
+
+    Raises
+    ------
+    ValueError
+        As :func:`load_eval`, or ``settings`` not an object.
+    """
+    file, doc = _eval_doc(path)
+    settings = doc.get("settings", {})
+    if not isinstance(settings, dict):
+        raise ValueError(f"{file}: settings must be an object")
+    return settings
+
+
 def load_eval(path: str | Path) -> dict[Run, dict[str, Any]]:
     """The runs of an evaluation: (world name, seed) → its row.
 
@@ -98,17 +130,7 @@ def load_eval(path: str | Path) -> dict[Run, dict[str, Any]]:
     ValueError
         No such file, not JSON, not an evaluation's metrics, or a run named twice.
     """
-    p = Path(path)
-    file = p / "metrics.json" if p.is_dir() else p
-    if not file.is_file():
-        where = f"no metrics.json in {p}" if p.is_dir() else f"no such file: {p}"
-        raise ValueError(f"{where} (give a roomgraph eval folder or its metrics.json)")
-    try:
-        doc = json.loads(file.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{file}: not readable as JSON ({exc})") from None
-    if not isinstance(doc, dict) or doc.get("format") != EVAL_FORMAT:
-        raise ValueError(f"{file}: not the metrics of a roomgraph eval (format {EVAL_FORMAT})")
+    file, doc = _eval_doc(path)
     runs = doc.get("runs")
     if not isinstance(runs, list):
         raise ValueError(f"{file}: runs must be a list")
@@ -256,10 +278,23 @@ def _row(label: str, runs: int, changes: Sequence[Change]) -> str:
     return f"| {label} | {runs} | " + " | ".join(cells) + " |"
 
 
-def comparison_markdown(comparison: Comparison) -> str:
-    """The comparison as a markdown table: a row per world, then the pooled row."""
+def comparison_markdown(
+    comparison: Comparison,
+    settings: tuple[Mapping[str, Any], Mapping[str, Any]] | None = None,
+) -> str:
+    """The comparison as a markdown table: a row per world, then the pooled row.
+
+    ``settings``, the exploration settings each evaluation changed (:func:`load_settings`),
+    are said first when they differ."""
     head = "| world | runs | " + " | ".join(name for name, _, _ in METRICS) + " |"
-    lines = [
+    lines = []
+    if settings is not None and dict(settings[0]) != dict(settings[1]):
+        lines += [
+            f"Exploration settings: before {settings_text(settings[0])}; "
+            f"after {settings_text(settings[1])}.",
+            "",
+        ]
+    lines += [
         "Before → after (change [95 % interval of the change, paired bootstrap over seeds]); "
         "* where the interval leaves zero out.",
         "",

@@ -57,9 +57,17 @@ not apply.
 
 Determinism
 -----------
-Run k of a world uses seed k (k = 0 … seeds − 1) and nothing else random, so every field but
-the timings (:data:`TIMING_FIELDS`) is the same bit for bit whatever runs it: one process, a
-pool of any size, or a cluster. Rows are in world order, then seed order.
+Run k of a world uses seed ``first_seed`` + k (k = 0 … seeds − 1) and nothing else random, so
+every field but the timings (:data:`TIMING_FIELDS`) is the same bit for bit whatever runs it:
+one process, a pool of any size, or a cluster. Rows are in world order, then seed order.
+
+Settings
+--------
+Every run explores with the default :class:`~core.explorer.ExploreOptions` but for the
+``settings`` given (:data:`SETTINGS`): an ablation, such as perfect wheels
+(``{"odometry_noise": 0.0}``) or no pose correction, runs the same worlds and seeds with one
+thing changed, and ``roomgraph compare`` tells its effect from chance. The report and
+``metrics.json`` (``settings``, ``first_seed``) say what was changed.
 
 Dask
 ----
@@ -171,6 +179,14 @@ CURVE_SAMPLES = 400
 #: Bin length of the pose error against distance in ``metrics.json`` [m].
 BIN_M = 5.0
 MAX_SEEDS = 1000
+
+#: The exploration settings an evaluation may change for every run: the fields of
+#: :class:`~core.explorer.ExploreOptions` but the seed (the run's) and the step budget (its own
+#: argument). An ablation, e.g. ``{"odometry_noise": 0.0}`` for perfect wheels.
+SETTINGS = tuple(f for f in ExploreOptions.__dataclass_fields__ if f not in ("seed", "max_events"))
+
+#: Largest first seed of a batch.
+MAX_FIRST_SEED = 1_000_000_000
 #: How long to wait for a Dask scheduler to answer [s].
 CONNECT_TIMEOUT = 10.0
 
@@ -255,11 +271,43 @@ def _room_status(scored: MapScore) -> dict[int, str]:
     return status
 
 
+def check_settings(settings: Mapping[str, Any] | None) -> dict[str, Any]:
+    """``settings`` as a plain dict, once every name is one of :data:`SETTINGS` and every value
+    one :class:`~core.explorer.ExploreOptions` takes.
+
+    Raises
+    ------
+    ValueError
+        Not a mapping, an unknown name (the known ones listed), or a value out of its range
+        (the options' own message).
+    """
+    if settings is None:
+        return {}
+    if not isinstance(settings, Mapping):
+        raise ValueError(f"exploration settings must be a mapping, got {settings!r}")
+    unknown = sorted(str(k) for k in settings if k not in SETTINGS)
+    if unknown:
+        raise ValueError(
+            f"unknown exploration setting {', '.join(unknown)} (known: {', '.join(SETTINGS)})"
+        )
+    out = dict(settings)
+    ExploreOptions(**out)  # the same bounds and messages as a run's
+    return out
+
+
+def changed_settings(settings: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The checked ``settings`` that differ from the defaults, in :data:`SETTINGS` order."""
+    given = check_settings(settings)
+    default = ExploreOptions()
+    return {k: given[k] for k in SETTINGS if k in given and given[k] != getattr(default, k)}
+
+
 def run_one(
     world: str,
     seed: int,
     max_events: int | None = None,
     scene: bool = False,
+    settings: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Explore one world with one seed and score the map: one row of the report.
 
@@ -275,6 +323,9 @@ def run_one(
         Step budget of the run; default that of :class:`~core.explorer.ExploreOptions`.
     scene : bool
         Also return the world's walls and truth for the map figure.
+    settings : mapping, optional
+        Exploration settings other than the defaults (:data:`SETTINGS`, checked by
+        :func:`check_settings`); a bad one gives an error row.
 
     Returns
     -------
@@ -287,11 +338,10 @@ def run_one(
     """
     out: dict[str, Any] = {"curve": None, "bins": None, "map": None, "scene": None}
     try:
-        options = (
-            ExploreOptions(seed=seed)
-            if max_events is None
-            else ExploreOptions(seed=seed, max_events=max_events)
-        )
+        given: dict[str, Any] = check_settings(settings)
+        if max_events is not None:
+            given["max_events"] = max_events
+        options = ExploreOptions(seed=seed, **given)
         loaded = _load(world, options.robot_radius)
         explorer = loaded.explorer(options)
         start = time.process_time()
@@ -499,6 +549,10 @@ class Report:
         Where the runs ran, e.g. ``"process pool (2 workers)"``.
     files : tuple of Path
         Every file written.
+    first_seed : int
+        The first run's seed of every world.
+    settings : dict
+        The exploration settings that differ from the defaults (:data:`SETTINGS`).
     """
 
     out_dir: Path
@@ -508,6 +562,8 @@ class Report:
     max_events: int | None
     backend: str
     files: tuple[Path, ...]
+    first_seed: int = 0
+    settings: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     @property
     def errors(self) -> tuple[RunResult, ...]:
@@ -543,7 +599,7 @@ def _slug(name: str, taken: set[str]) -> str:
 
 
 def _check_args(
-    worlds: Sequence[str], seeds: int, workers: int | None, max_events: int | None
+    worlds: Sequence[str], seeds: int, workers: int | None, max_events: int | None, first_seed: int
 ) -> int:
     if isinstance(worlds, str) or not isinstance(worlds, Sequence) or not worlds:
         raise ValueError("give at least one world (a built-in plan, a plan JSON or a map YAML)")
@@ -552,6 +608,14 @@ def _check_args(
             raise ValueError(f"a world must be a non-empty name or path, got {w!r}")
     if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= MAX_SEEDS:
         raise ValueError(f"seeds must be a whole number from 1 to {MAX_SEEDS}, got {seeds!r}")
+    if (
+        isinstance(first_seed, bool)
+        or not isinstance(first_seed, int)
+        or not 0 <= first_seed <= MAX_FIRST_SEED
+    ):
+        raise ValueError(
+            f"the first seed must be a whole number from 0 to {MAX_FIRST_SEED}, got {first_seed!r}"
+        )
     if workers is None:
         workers = os.cpu_count() or 1
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
@@ -569,7 +633,8 @@ def _absolute(world: str) -> str:
     return str(path.resolve()) if path.exists() else world
 
 
-Task = tuple[str, int, int | None, bool]
+#: One run: world, seed, step budget, whether to return the scene, exploration settings.
+Task = tuple[str, int, int | None, bool, dict[str, Any]]
 
 
 def _distributed() -> Any:
@@ -677,8 +742,11 @@ def evaluate(
     progress: ProgressFn | None = None,
     *,
     max_events: int | None = None,
+    first_seed: int = 0,
+    settings: Mapping[str, Any] | None = None,
 ) -> Report:
-    """Explore every world with seeds 0 … ``seeds`` − 1, score each map, write the report.
+    """Explore every world with seeds ``first_seed`` … ``first_seed + seeds`` − 1, score each
+    map, write the report.
 
     Parameters
     ----------
@@ -698,6 +766,11 @@ def evaluate(
         ``progress(done, total, result)`` after each finished run, in the calling process.
     max_events : int, optional
         Step budget of every run.
+    first_seed : int
+        The first run's seed (0 … :data:`MAX_FIRST_SEED`).
+    settings : mapping, optional
+        Exploration settings for every run other than the defaults (:data:`SETTINGS`), e.g.
+        ``{"odometry_noise": 0.0}``; recorded in the report.
 
     Returns
     -------
@@ -712,7 +785,8 @@ def evaluate(
     OSError
         The report cannot be written.
     """
-    size = _check_args(worlds, seeds, workers, max_events)
+    size = _check_args(worlds, seeds, workers, max_events, first_seed)
+    given = check_settings(settings)
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ValueError(f"{out} exists and is not a folder")
@@ -721,8 +795,8 @@ def evaluate(
     task_worlds: list[str] = []
     for w in names:
         target = _absolute(w)
-        for seed in range(seeds):
-            tasks.append((target, seed, max_events, seed == 0))
+        for seed in range(first_seed, first_seed + seeds):
+            tasks.append((target, seed, max_events, seed == first_seed, given))
             task_worlds.append(w)
     results: list[RunResult | None] = [None] * len(tasks)
     count = 0
@@ -736,7 +810,16 @@ def evaluate(
 
     backend = _run_tasks(tasks, task_worlds, size, cluster, done)
     runs = tuple(r for r in results if r is not None)
-    return write_report(runs, names, seeds, out, backend=backend, max_events=max_events)
+    return write_report(
+        runs,
+        names,
+        seeds,
+        out,
+        backend=backend,
+        max_events=max_events,
+        first_seed=first_seed,
+        settings=given,
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -803,17 +886,36 @@ def _world_table(summary: WorldSummary) -> list[str]:
     return lines
 
 
+def settings_text(settings: Mapping[str, Any]) -> str:
+    """``settings`` (changed from the defaults) as the report says them."""
+    if not settings:
+        return "the defaults"
+    shown = (
+        f"{k} {'on' if v else 'off'}" if isinstance(v, bool) else f"{k} {v}"
+        for k, v in settings.items()
+    )
+    return ", ".join(shown)
+
+
 def _report_md(
-    summaries: Sequence[WorldSummary], seeds: int, backend: str, max_events: int | None
+    summaries: Sequence[WorldSummary],
+    seeds: int,
+    backend: str,
+    max_events: int | None,
+    first_seed: int,
+    settings: Mapping[str, Any],
 ) -> str:
     runs = sum(len(s.runs) for s in summaries)
     errors = sum(int(s.means["errors"]) for s in summaries)
     budget = ExploreOptions().max_events if max_events is None else max_events
+    last = first_seed + seeds - 1
+    span = f"seed {first_seed}" if seeds == 1 else f"seeds {first_seed}–{last}"
     lines = [
         "# roomgraph evaluation",
         "",
-        f"{len(summaries)} world(s) × {seeds} seed(s) = {runs} runs ({errors} failed), on "
-        f"{backend}; step budget {budget} events per run.",
+        f"{len(summaries)} world(s) × {seeds} seed(s) ({span}) = {runs} runs ({errors} failed), "
+        f"on {backend}; step budget {budget} events per run; exploration settings: "
+        f"{_md_escape(settings_text(settings))}.",
         "",
         "Map rooms match true rooms one to one at IoU ≥ 0.5, passages true doors within 0.5 m. "
         "Occupancy-map worlds are scored against their benchmark truth (rooms of at least "
@@ -902,6 +1004,8 @@ def write_report(
     *,
     backend: str = "",
     max_events: int | None = None,
+    first_seed: int = 0,
+    settings: Mapping[str, Any] | None = None,
 ) -> Report:
     """Write ``report.md``, ``metrics.csv``, ``metrics.json`` and the figures of some runs.
 
@@ -916,8 +1020,11 @@ def write_report(
         Created if missing. The report's files in it are replaced all together or not at
         all (a failure puts back what was there); figures of an earlier report that this
         one has not are removed.
-    backend, max_events
+    backend, max_events, first_seed
         Reported as given.
+    settings : mapping, optional
+        The runs' exploration settings (:func:`check_settings`); those that differ from the
+        defaults are reported.
 
     Returns
     -------
@@ -946,11 +1053,14 @@ def write_report(
             figs.append(f"figures/{slug}_pose.svg")
         summaries.append(WorldSummary(world, name, slug, mine, _means(mine), tuple(figs)))
     ordered = tuple(r for s in summaries for r in s.runs)
-    md = _report_md(summaries, seeds, backend, max_events)
+    changed = changed_settings(settings)
+    md = _report_md(summaries, seeds, backend, max_events, first_seed, changed)
     doc = {
         "format": EVAL_FORMAT,
         "worlds": list(dict.fromkeys(worlds)),
         "seeds": seeds,
+        "first_seed": first_seed,
+        "settings": changed,
         "max_events": ExploreOptions().max_events if max_events is None else max_events,
         "backend": backend,
         "fields": list(ROW_FIELDS),
@@ -966,7 +1076,17 @@ def write_report(
         pending.append((out / name, text.encode("utf-8")))
     _write_all(out, figures_dir, pending)
     files = [path for path, _ in pending]
-    return Report(out, ordered, tuple(summaries), seeds, max_events, backend, tuple(files))
+    return Report(
+        out,
+        ordered,
+        tuple(summaries),
+        seeds,
+        max_events,
+        backend,
+        tuple(files),
+        first_seed,
+        changed,
+    )
 
 
 # --------------------------------------------------------------------------------------------

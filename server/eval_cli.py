@@ -2,8 +2,9 @@
 
 ::
 
-    roomgraph eval WORLD... [--seeds N] [--workers K] [--cluster ADDRESS] [--out DIR]
-                   [--max-events E]
+    roomgraph eval WORLD... [--seeds N] [--first-seed S] [--workers K] [--cluster ADDRESS]
+                   [--out DIR] [--max-events E] [--odometry-noise K] [--sonar-noise F]
+                   [--no-pose-correction] [--no-anchors]
 
 WORLD is a built-in plan's name, a floor-plan JSON or a ``map_server`` YAML. The runs go to a
 local process pool of K workers (default: one per CPU), or with ``--cluster`` to a Dask
@@ -13,19 +14,26 @@ scheduler (``tcp://host:8786``; ``local`` starts a local Dask cluster of K worke
 stderr is a terminal, otherwise one line per finished run; then one summary line. A WORLD
 that is neither a file nor a built-in plan is refused before anything runs (status 2); a
 file that does not load is an error row in the report, not a failure of the command.
+
+The runs use seeds S … S+N−1 (S default 0). The last four options change how every run
+explores, for an ablation: ``--odometry-noise 0`` gives perfect wheels, ``2`` twice the default
+Pioneer-like errors; ``--sonar-noise`` is the range noise as a fraction of the range (0.01);
+the report says what was changed, and ``roomgraph compare`` weighs it against a run of the
+defaults.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
-from core.compare import SAMPLES, compare, comparison_markdown, load_eval
-from core.evaluation import MAX_SEEDS, RunResult, evaluate
+from core.compare import SAMPLES, compare, comparison_markdown, load_eval, load_settings
+from core.evaluation import MAX_FIRST_SEED, MAX_SEEDS, RunResult, evaluate
 from core.floorplan import builtin_names
 
 #: Width of the progress bar, in characters between the brackets.
@@ -69,6 +77,36 @@ def progress_printer(stream: IO[str] | None = None) -> Callable[[int, int, RunRe
     return report
 
 
+#: Range of each exploration setting the command line takes, as (flag, low, high).
+_SETTING_FLAGS = {
+    "odometry_noise": ("--odometry-noise", 0.0, 10.0),
+    "sonar_noise": ("--sonar-noise", 0.0, 0.5),
+}
+
+
+def settings_from(args: argparse.Namespace) -> dict[str, Any]:
+    """The exploration settings the command line changes (:data:`core.evaluation.SETTINGS`).
+
+    Raises
+    ------
+    ValueError
+        A value out of its range, naming the flag.
+    """
+    settings: dict[str, Any] = {}
+    for name, (flag, lo, hi) in _SETTING_FLAGS.items():
+        value = getattr(args, name)
+        if value is None:
+            continue
+        if not (math.isfinite(value) and lo <= value <= hi):
+            raise ValueError(f"{flag} must be a number from {lo:g} to {hi:g}, got {value:g}")
+        settings[name] = float(value)
+    if args.no_pose_correction:
+        settings["pose_correction"] = False
+    if args.no_anchors:
+        settings["anchors"] = False
+    return settings
+
+
 def run_eval(args: argparse.Namespace) -> int:
     """Run ``roomgraph eval`` with parsed arguments; returns the exit status: 0, or 1 when
     every run failed (the report says why).
@@ -85,6 +123,11 @@ def run_eval(args: argparse.Namespace) -> int:
         raise ValueError(f"--workers must be a whole number >= 1, got {args.workers}")
     if args.max_events is not None and args.max_events < 1:
         raise ValueError(f"--max-events must be a whole number >= 1, got {args.max_events}")
+    if not 0 <= args.first_seed <= MAX_FIRST_SEED:
+        raise ValueError(
+            f"--first-seed must be a whole number from 0 to {MAX_FIRST_SEED}, got {args.first_seed}"
+        )
+    settings = settings_from(args)
     if args.cluster is not None and not args.cluster.strip():
         raise ValueError("--cluster needs a scheduler address (tcp://host:8786) or 'local'")
     out = Path(args.out)
@@ -118,6 +161,8 @@ def run_eval(args: argparse.Namespace) -> int:
             out_dir=out,
             progress=progress_printer(),
             max_events=args.max_events,
+            first_seed=args.first_seed,
+            settings=settings,
         )
     except BaseException as exc:
         if made and out.is_dir() and not any(out.iterdir()):
@@ -157,7 +202,14 @@ def add_eval_parser(
     parser.add_argument(
         "world", nargs="+", help="built-in plan names, floor-plan JSON or map YAML files"
     )
-    parser.add_argument("--seeds", type=int, default=3, help="runs per world, seeds 0…N-1 (3)")
+    parser.add_argument("--seeds", type=int, default=3, help="runs per world (3)")
+    parser.add_argument(
+        "--first-seed",
+        type=int,
+        default=0,
+        metavar="S",
+        help="the runs' seeds are S…S+N-1 (0)",
+    )
     parser.add_argument(
         "--workers", type=int, default=None, help="local worker processes (one per CPU)"
     )
@@ -171,6 +223,27 @@ def add_eval_parser(
     parser.add_argument(
         "--max-events", type=int, default=None, help="step budget of each run (the default's)"
     )
+    ablation = parser.add_argument_group(
+        "exploration settings", "change how every run explores (an ablation; default: none)"
+    )
+    ablation.add_argument(
+        "--odometry-noise",
+        type=float,
+        default=None,
+        metavar="K",
+        help="scale on every odometry error (0: perfect wheels; 1 is the default)",
+    )
+    ablation.add_argument(
+        "--sonar-noise",
+        type=float,
+        default=None,
+        metavar="F",
+        help="range noise as a fraction of the range (0.01)",
+    )
+    ablation.add_argument(
+        "--no-pose-correction", action="store_true", help="odometry only, no correction"
+    )
+    ablation.add_argument("--no-anchors", action="store_true", help="place spaces by odometry")
 
     def handler(args: argparse.Namespace) -> int:
         try:
@@ -194,7 +267,8 @@ def run_compare(args: argparse.Namespace) -> int:
     """
     before, after = load_eval(args.before), load_eval(args.after)
     result = compare(before, after, samples=args.samples, seed=args.seed)
-    sys.stdout.write(comparison_markdown(result))
+    settings = (load_settings(args.before), load_settings(args.after))
+    sys.stdout.write(comparison_markdown(result, settings))
     return 0
 
 

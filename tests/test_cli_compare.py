@@ -44,6 +44,25 @@ def test_the_same_evaluation_twice_shows_no_change(
     assert "1.000 → 1.000 (+0.000 [+0.000, +0.000])" in capsys.readouterr().out
 
 
+def test_compare_says_what_an_ablation_changed(
+    evals: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    before, _ = evals
+    ablation = tmp_path / "perfect_wheels"
+    argv = ["eval", "empty_room", "--seeds", "3", "--workers", "1", "--odometry-noise", "0"]
+    assert main([*argv, "--out", str(ablation)]) == 0
+    capsys.readouterr()
+    assert main(["compare", str(before), str(ablation), "--samples", "200"]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[0] == (
+        "Exploration settings: before the defaults; after odometry_noise 0.0."
+    )
+    assert "| empty_room | 3 | 1.000 → 1.000 (+0.000 [+0.000, +0.000])" in out
+    # The same settings on both sides (the hand-edited copy keeps them): nothing said.
+    assert main(["compare", str(before), str(before), "--samples", "200"]) == 0
+    assert "Exploration settings" not in capsys.readouterr().out
+
+
 @pytest.mark.parametrize(
     ("which", "message"),
     [

@@ -107,6 +107,10 @@ def test_progress_lines_elsewhere() -> None:
         (["eval", "empty_room", "--max-events", "0"], "--max-events must be"),
         (["eval", "empty_room", "--cluster", ""], "--cluster needs"),
         (["eval", "empty_room", "--out", "FILE"], "exists and is not a folder"),
+        (["eval", "empty_room", "--first-seed", "-2"], "--first-seed must be"),
+        (["eval", "empty_room", "--odometry-noise", "-0.5"], "--odometry-noise must be"),
+        (["eval", "empty_room", "--odometry-noise", "inf"], "--odometry-noise must be"),
+        (["eval", "empty_room", "--sonar-noise", "0.6"], "--sonar-noise must be"),
     ],
 )
 def test_eval_bad_input(
@@ -121,6 +125,25 @@ def test_eval_bad_input(
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
     assert not (tmp_path / "out").exists()
+
+
+def test_eval_runs_an_ablation_on_the_seeds_asked(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "ablation"
+    argv = ["eval", "empty_room", "--seeds", "2", "--first-seed", "7", "--workers", "1"]
+    argv += ["--odometry-noise", "0", "--no-pose-correction", "--out", str(out)]
+    assert main(argv) == 0
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["settings"] == {"odometry_noise": 0.0, "pose_correction": False}
+    assert [r["seed"] for r in doc["runs"]] == [7, 8] and doc["first_seed"] == 7
+    # Perfect wheels and nothing to correct them: the map's pose is the true one.
+    for row in doc["runs"]:
+        assert row["final_pose_error_odom_m"] == pytest.approx(0.0, abs=1e-6)
+        assert row["final_pose_error_corrected_m"] < 0.05
+    head = (out / "report.md").read_text()
+    assert "exploration settings: pose_correction off, odometry_noise 0.0." in head
+    assert capsys.readouterr().err.splitlines()[0].startswith("[1/2] empty_room seed 7: ok")
 
 
 def test_roomgraph_main_runs_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

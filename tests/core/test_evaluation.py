@@ -231,9 +231,67 @@ def test_the_default_budget_is_written_down(tmp_path: Path) -> None:
     assert f"step budget {budget} events" in (tmp_path / "report.md").read_text()
 
 
+def test_an_ablation_runs_the_seeds_asked_with_the_settings_given(tmp_path: Path) -> None:
+    # Perfect wheels: the odometry's own pose ends where the robot truly is, which the
+    # default Pioneer-like errors never leave it.
+    report = evaluate(
+        ["empty_room"],
+        seeds=2,
+        workers=1,
+        out_dir=tmp_path,
+        first_seed=3,
+        settings={"odometry_noise": 0.0, "pose_correction": True},
+    )
+    assert [r.seed for r in report.runs] == [3, 4] and not report.errors
+    assert report.first_seed == 3 and report.settings == {"odometry_noise": 0.0}
+    for run in report.runs:
+        assert run.row["final_pose_error_odom_m"] == pytest.approx(0.0, abs=1e-6)
+    default = run_one("empty_room", 3)["row"]
+    assert default["final_pose_error_odom_m"] > 0.05
+    doc = json.loads((tmp_path / "metrics.json").read_text())
+    assert doc["first_seed"] == 3 and doc["settings"] == {"odometry_noise": 0.0}
+    head = (tmp_path / "report.md").read_text().splitlines()[2]
+    assert "(seeds 3–4)" in head and "exploration settings: odometry_noise 0.0." in head
+    # A seed's run is the same whatever seed the batch started at.
+    same = run_one("empty_room", 4, settings={"odometry_noise": 0.0})["row"]
+    assert RunResult.from_payload("empty_room", 4, {"row": same}).metrics(
+        timings=False
+    ) == report.runs[1].metrics(timings=False)
+
+
+def test_the_defaults_are_written_down_as_such(tmp_path: Path) -> None:
+    evaluate(["empty_room"], seeds=1, workers=1, out_dir=tmp_path, settings={"anchors": True})
+    doc = json.loads((tmp_path / "metrics.json").read_text())
+    assert doc["settings"] == {} and doc["first_seed"] == 0
+    assert "(seed 0)" in (tmp_path / "report.md").read_text()
+    assert "exploration settings: the defaults." in (tmp_path / "report.md").read_text()
+
+
+def test_a_bad_setting_is_refused_before_any_run_and_is_an_error_row_in_one(
+    tmp_path: Path,
+) -> None:
+    unknown = r"unknown exploration setting odometry_nois \(known: anchors, "
+    with pytest.raises(ValueError, match=unknown):
+        evaluate(
+            ["empty_room"], seeds=1, workers=1, out_dir=tmp_path, settings={"odometry_nois": 0}
+        )
+    with pytest.raises(ValueError, match=r"odometry_noise must be in \[0.0, 10.0\], got -1"):
+        evaluate(
+            ["empty_room"], seeds=1, workers=1, out_dir=tmp_path, settings={"odometry_noise": -1}
+        )
+    with pytest.raises(ValueError, match="unknown exploration setting seed"):
+        evaluate(["empty_room"], seeds=1, workers=1, out_dir=tmp_path, settings={"seed": 2})
+    assert not (tmp_path / "report.md").exists()
+    row = run_one("empty_room", 0, settings={"max_range": 0.5})["row"]
+    assert row["status"] == "error" and "max_range must be in [1.0, 20.0]" in row["error"]
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
+        ({"first_seed": -1}, "first seed"),
+        ({"first_seed": 1.5}, "first seed"),
+        ({"settings": [("anchors", False)]}, "settings must be a mapping"),
         ({"worlds": []}, "at least one world"),
         ({"worlds": "empty_room"}, "at least one world"),
         ({"worlds": [""]}, "non-empty"),
