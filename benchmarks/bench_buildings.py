@@ -200,12 +200,22 @@ def main() -> int:
         help="folder of the reports, one buildings-VARIANT folder each (benchmarks/out); "
         "keep one per version of the code to compare them with `roomgraph compare`",
     )
+    parser.add_argument(
+        "--odometry-noise",
+        type=float,
+        default=None,
+        metavar="K",
+        help="scale on every odometry error, for an ablation (0: perfect wheels; default 1)",
+    )
+    parser.add_argument("--first-seed", type=int, default=0, metavar="S", help="seeds S…S+N-1 (0)")
     args = parser.parse_args()
+    settings = {} if args.odometry_noise is None else {"odometry_noise": args.odometry_noise}
     if not IPA.is_dir():
         print(f"no ipa data at {IPA}: the benchmark needs ../shared/data", file=sys.stderr)
         return 1
     print(
-        f"ipa floors, {args.seeds} seeds, budget {args.max_events} events a run, "
+        f"ipa floors, seeds {args.first_seed}-{args.first_seed + args.seeds - 1}, "
+        f"budget {args.max_events} events a run, "
         f"{args.workers} worker processes"
     )
     for variant in args.variants:
@@ -225,6 +235,8 @@ def main() -> int:
             out_dir=args.out / f"buildings-{variant}",
             progress=progress,
             max_events=args.max_events,
+            first_seed=args.first_seed,
+            settings=settings,
         )
         wall = time.perf_counter() - start
         lines, totals = table(report)
