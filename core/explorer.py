@@ -30,7 +30,11 @@ side driven along no wall, across an open end the fit closed, backs out of that 
 and one the corner the side stops at cuts short (:func:`_cut_at_corner`). A try at a door that
 reached none of its approaches (the robot wedged against something it believes far off) is not
 the door's fault: the robot drives out the way a sweep reads farthest, fixes its pose, and
-tries the door again later (:meth:`Explorer._escape`). Once nothing is left to explore, the map
+tries the door again later (:meth:`Explorer._escape`). A first space left with no way on (no
+door, no open side, no corridor leaving at a corner, where the exploration would end) takes an
+opening the wall following saw outside its final rectangle for one, through the side it lies
+beyond (:meth:`Explorer._way_out`): the space is no rectangle, and the fit took part of it
+for the whole. Once nothing is left to explore, the map
 is relaxed (:func:`core.mapper.relax`: rooms side by side share a wall, whatever chains of
 doors placed them) and the robot moved with the space it is in. The first space is explored
 before the distance scale is learned: where it is longer than the sonar reaches, its length may
@@ -601,6 +605,8 @@ class Explorer:
             # not get through.
             "passages_unreached": 0,
             "passages_failed": 0,
+            # Passages out of a first space that had no other way on (Explorer._way_out).
+            "ways_out": 0,
         }
         self._frame = Pose2.identity()  # the first space's frame in the mapper's frame
         self._from_mapper = self._frame.inverse()  # mapper frame -> map frame
@@ -1518,6 +1524,12 @@ class Explorer:
             # No door out: a corridor leaving at a corner (its side wall simply ends) is the
             # only way on. Elsewhere such an opening is more often a wall out of sight.
             found = corners
+        if not found and space_id == 0:
+            # The first space with no way on ends the exploration. An opening the wall
+            # following saw outside the final rectangle is then the way on: the space is no
+            # rectangle, and the fit took part of it for the whole.
+            found = self._way_out(space, openings)
+            self.counters["ways_out"] += len(found)
         for w, offset, width in found:
             xy = space.wall_point(w, offset)
             known = self.map.passage_near(xy, 0.6, exclude_origin=space_id)
@@ -1533,6 +1545,35 @@ class Explorer:
                 self._queue.append(p.id)
             yield self._event("passage_found", {"passage": self._passage_dict(p.id)})
         return None
+
+    def _way_out(self, space: Space, openings: list[SideOpening]) -> list[tuple[str, float, float]]:
+        """Openings seen beyond the walls of ``space`` as passages through them: (wall,
+        offset along it, width).
+
+        Each goes through the side it lies farthest beyond (the nearest one, if it lies
+        inside), where the robot can drive through it, a robot's width from the corners."""
+        out: list[tuple[str, float, float]] = []
+        clear = self.options.robot_radius + 0.2
+        for o in openings:
+            u, v = space.local(o.xy[None])[0]
+            past = {
+                "right": u - space.width / 2,
+                "left": -u - space.width / 2,
+                "top": v - space.height / 2,
+                "bottom": -v - space.height / 2,
+            }
+            wall = max(past, key=lambda w: past[w])
+            if past[wall] <= 0:
+                wall = space.nearest_wall(o.xy)[0]
+            offset, _ = space.along(wall, o.xy)
+            half = space.wall_length(wall) / 2 - clear
+            if half <= 0:
+                continue
+            offset = max(-half, min(half, offset))
+            width = min(o.width, 2 * half)
+            if not any(f[0] == wall and abs(f[1] - offset) < 0.5 for f in out):
+                out.append((wall, offset, width))
+        return out
 
     def _on_walls(
         self, space: Space, openings: list[SideOpening]

@@ -25,6 +25,7 @@ from core.evaluation import (
     run_one,
 )
 from core.explorer import ExploreOptions
+from core.scenario import load_scenario
 
 WORLDS = ["empty_room", "cluttered"]
 SEEDS = 2
@@ -361,6 +362,25 @@ def test_occupancy_world_is_scored_against_the_benchmark_truth(ipa: Path) -> Non
     scene = payload["scene"]
     assert len(scene["rooms"]) == 9 and len(scene["ignored_rooms"]) == 1
     assert len(scene["walls"]) > 50
+
+
+def test_a_first_space_with_no_way_on_is_left_through_an_opening_seen_beyond_it(
+    ipa: Path,
+) -> None:
+    # office_h's start room is an L: open at its corner onto the ring corridor. On seed 5
+    # its fit takes the room's west part (7.95 m of 11.6), and the opening onto the corridor,
+    # seen 1.5 m beyond that rectangle, was dropped: the run ended in the start room, with no
+    # passage. Taken as the way out, the robot maps the corridor and a room off it
+    # (measured: 3 spaces, 2 true rooms matched, against 1 and 1).
+    scenario = load_scenario(str(ipa / "office_h.yaml"))
+    ex = scenario.explorer(ExploreOptions(seed=5))
+    ex.run()
+    assert ex.reason == "explored" and ex.counters["ways_out"] >= 1
+    first = [p for p in ex.map.passages if p.origin == 0]
+    assert any(p.dest is not None for p in first)  # driven through, into a space of its own
+    assert len(ex.map.spaces) >= 2
+    row = run_one(str(ipa / "office_h.yaml"), 5)["row"]
+    assert row["rooms_matched"] >= 2
 
 
 def test_the_legs_of_office_b_s_ring_corridor_are_pieces_not_false_rooms(ipa: Path) -> None:

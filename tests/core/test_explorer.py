@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from core.events import EVENT_KINDS, Event
-from core.explorer import MAX_STEP_DEPTH, ExploreOptions, Explorer
+from core.explorer import MAX_STEP_DEPTH, ExploreOptions, Explorer, SideOpening
 from core.floorplan import FloorPlan, builtin_plan, builtin_plans
 from core.geometry import Pose2, wrap_angle
 from core.mapper import Passage, Space
@@ -813,6 +813,27 @@ def test_an_open_side_wider_than_any_door_is_a_passage_into_the_rest_of_the_spac
         assert score.door_recall == 1.0, seed
         widths = sorted(p["width"] for p in m["passages"])
         assert widths[-1] == pytest.approx(3.0, abs=0.2), widths
+
+
+def test_an_opening_seen_beyond_a_first_space_with_no_way_on_is_a_way_out() -> None:
+    # An 8 × 11.4 m rectangle fitted to part of a room that is no rectangle: the wall
+    # following saw an opening 1.5 m beyond its right side, near its bottom corner, and one
+    # just inside its top wall. Each becomes a passage through the side it lies beyond (the
+    # nearest, from inside), a robot's width and a margin from the corner.
+    ex = Explorer.from_plan(builtin_plan("empty_room"))
+    space = Space(id=0, x=0.0, y=0.0, theta=0.0, width=8.0, height=11.4)
+    beyond = SideOpening("bottom", np.array([5.5, -5.5]), 3.35, corner=True)
+    inside = SideOpening("top", np.array([-1.0, 5.2]), 0.9, corner=False)
+    found = ex._way_out(space, [beyond, inside, beyond])
+    clear = ex.options.robot_radius + 0.2
+    assert len(found) == 2  # the same opening twice is one way out
+    (wall, offset, width), (wall2, offset2, width2) = found
+    assert wall == "right" and width == pytest.approx(3.35)
+    assert abs(offset) == pytest.approx(5.7 - clear)  # held off the bottom corner
+    xy = space.wall_point(wall, offset)
+    assert xy[0] == pytest.approx(4.0) and xy[1] == pytest.approx(-(5.7 - clear))
+    assert wall2 == "top" and width2 == pytest.approx(0.9)
+    assert space.wall_point(wall2, offset2) == pytest.approx(np.array([-1.0, 5.7]))
 
 
 def test_a_room_with_no_door_but_a_corridor_leaving_at_its_corner_is_left_through_it() -> None:
