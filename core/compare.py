@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from core.evaluation import EVAL_FORMAT, settings_text
+from core.validate import whole_number
 
 #: The pooled metrics: (name, numerator field, denominator field) of the rows.
 METRICS = (
@@ -219,14 +220,7 @@ def compare(
     ValueError
         ``samples`` out of range, or no run explored without error in both.
     """
-    if (
-        isinstance(samples, bool)
-        or not isinstance(samples, int)
-        or not 100 <= samples <= MAX_SAMPLES
-    ):
-        raise ValueError(
-            f"samples must be a whole number from 100 to {MAX_SAMPLES}, got {samples!r}"
-        )
+    whole_number(samples, "samples", 100, MAX_SAMPLES)
     ok = {
         run
         for run in before

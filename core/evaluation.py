@@ -113,6 +113,7 @@ from core.floorplan import builtin_names
 from core.geometry import FloatArray, Pose2
 from core.metrics import MapScore, Truth, rectangle_polygon, score_map
 from core.scenario import Scenario, load_scenario
+from core.validate import whole_number
 
 #: The ``format`` of ``metrics.json``.
 EVAL_FORMAT = "roomgraph.eval/1"
@@ -606,16 +607,8 @@ def _check_args(
     for w in worlds:
         if not isinstance(w, str) or not w.strip():
             raise ValueError(f"a world must be a non-empty name or path, got {w!r}")
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= MAX_SEEDS:
-        raise ValueError(f"seeds must be a whole number from 1 to {MAX_SEEDS}, got {seeds!r}")
-    if (
-        isinstance(first_seed, bool)
-        or not isinstance(first_seed, int)
-        or not 0 <= first_seed <= MAX_FIRST_SEED
-    ):
-        raise ValueError(
-            f"the first seed must be a whole number from 0 to {MAX_FIRST_SEED}, got {first_seed!r}"
-        )
+    whole_number(seeds, "seeds", 1, MAX_SEEDS)
+    whole_number(first_seed, "the first seed", 0, MAX_FIRST_SEED)
     if workers is None:
         workers = os.cpu_count() or 1
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:

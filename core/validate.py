@@ -41,6 +41,14 @@ def finite_number(value: object, name: str) -> float:
     return out
 
 
+def whole_number(value: object, name: str, lo: int, hi: int) -> int:
+    """``value`` if it is an int (not a bool) from ``lo`` to ``hi``, else a ValueError saying
+    so in the words ``{name} must be a whole number from {lo} to {hi}``."""
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise ValueError(f"{name} must be a whole number from {lo} to {hi}, got {value!r}")
+    return value
+
+
 #: Largest input file read whole [bytes]: plans and point lists are far smaller, and a device
 #: such as ``/dev/zero`` never ends.
 MAX_INPUT_BYTES = 256 * 2**20

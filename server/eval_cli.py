@@ -35,6 +35,7 @@ from typing import IO, Any
 from core.compare import SAMPLES, compare, comparison_markdown, load_eval, load_settings
 from core.evaluation import MAX_FIRST_SEED, MAX_SEEDS, RunResult, evaluate
 from core.floorplan import builtin_names
+from core.validate import whole_number
 
 #: Width of the progress bar, in characters between the brackets.
 BAR_WIDTH = 30
@@ -117,16 +118,12 @@ def run_eval(args: argparse.Namespace) -> int:
         Bad arguments (one sentence: what is wrong), a cluster that cannot be reached, or a
         report that cannot be written.
     """
-    if args.seeds < 1 or args.seeds > MAX_SEEDS:
-        raise ValueError(f"--seeds must be a whole number from 1 to {MAX_SEEDS}, got {args.seeds}")
+    whole_number(args.seeds, "--seeds", 1, MAX_SEEDS)
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be a whole number >= 1, got {args.workers}")
     if args.max_events is not None and args.max_events < 1:
         raise ValueError(f"--max-events must be a whole number >= 1, got {args.max_events}")
-    if not 0 <= args.first_seed <= MAX_FIRST_SEED:
-        raise ValueError(
-            f"--first-seed must be a whole number from 0 to {MAX_FIRST_SEED}, got {args.first_seed}"
-        )
+    whole_number(args.first_seed, "--first-seed", 0, MAX_FIRST_SEED)
     settings = settings_from(args)
     if args.cluster is not None and not args.cluster.strip():
         raise ValueError("--cluster needs a scheduler address (tcp://host:8786) or 'local'")
