@@ -6,44 +6,44 @@ unexplored passage, explores the space behind it, and so on, breadth first, unti
 is left. :class:`Explorer` runs this one :class:`~core.events.Event` at a time.
 
 The pose is corrected (when pose correction is on) against the rectangle of the space the robot
-is in: the heading from the drift of a side range along a wall (wall following, and any
-straight leg beside a wall), the position by proportion from one ring firing (a fix that would
-jump more than :data:`MAX_POSITION_FIX` is refused), the heading, the position along a wall and
-the distance from it at a mapped door found again with the side sonar (however far the pose is
-off across that wall, up to :data:`MAX_DOOR_WALL_FIX`), after every try at a door failed the
-heading and the position from a sweep (:meth:`Explorer._relocalise`). With anchors (pose
-correction on or off), every space shares the first one's axes, as the paper's floors do: the
-heading is corrected by how far a new space's first rectangle, fitted from one spot, is turned
-off them, and a space's final rectangle is turned onto them, and the robot's pose with it (left
-a degree or two off, the doors placed along a long wall were off by tenths of a metre, and so
-was every room behind them). With pose
-correction, the odometry's distance scale is learned from the position fixes
-(:meth:`Explorer._learn_scale`) and every later distance scaled by it.
-A space's final rectangle has no side the sonar saw through, nor one with a wall close behind
-it (furniture standing before a wall: :meth:`Explorer._fit_enclosing`). With anchors, a new
-space is placed so that the door it was entered by has one place from both sides; from inside,
-that place is the mean of where the wall following saw the door's opening and where the first
+is in: the heading from the drift of a side range along a wall (wall following, and any straight
+leg beside a wall), the position by proportion from one ring firing (a fix that would jump more
+than :data:`MAX_POSITION_FIX` is refused), the heading, the position along a wall and the
+distance from it at a mapped door found again with the side sonar (however far the pose is off
+across that wall, up to :data:`MAX_DOOR_WALL_FIX`), after every try at a door failed the heading
+and the position from a sweep (:meth:`Explorer._relocalise`). With anchors (pose correction on
+or off), every space shares the first one's axes, as the paper's floors do: the heading is
+corrected by how far a new space's first rectangle, fitted from one spot, is turned off them,
+and a space's final rectangle is turned onto them, and the robot's pose with it (left a degree
+or two off, the doors placed along a long wall were off by tenths of a metre, and so was every
+room behind them). With pose correction, the odometry's distance scale is learned from the
+position fixes (:meth:`Explorer._learn_scale`) and every later distance scaled by it. A space's
+final rectangle has no side the sonar saw through, nor one with a wall close behind it
+(furniture standing before a wall: :meth:`Explorer._fit_enclosing`). With anchors, a new space
+is placed so that the door it was entered by has one place from both sides; from inside, that
+place is the mean of where the wall following saw the door's opening and where the first
 rectangle, fitted a step past the door, put it (:func:`_carried_offset`). Passages are the
 openings the side sonar sees in the wall followed, and doors flush with a corner, which it does
 not: one the side runs into, seen through by the front sonar (:meth:`Explorer._door_ahead`; a
 side driven along no wall, across an open end the fit closed, backs out of that door's mouth),
 and one the corner the side stops at cuts short (:func:`_cut_at_corner`). A try at a door that
 reached none of its approaches (the robot wedged against something it believes far off) is not
-the door's fault: the robot drives out the way a sweep reads farthest, fixes its pose, and
-tries the door again later (:meth:`Explorer._escape`). A first space left with no way on (no
-door, no open side, no corridor leaving at a corner, where the exploration would end) takes an
-opening the wall following saw outside its final rectangle for one, through the side it lies
-beyond (:meth:`Explorer._way_out`): the space is no rectangle, and the fit took part of it
-for the whole. Once nothing is left to explore, the map
-is relaxed (:func:`core.mapper.relax`: rooms side by side share a wall, whatever chains of
-doors placed them) and the robot moved with the space it is in. The first space is explored
-before the distance scale is learned: where it is longer than the sonar reaches, its length may
-be the wheels' reading, and it is rescaled by the learned scale if the map then agrees with
-itself better (:meth:`Explorer._rescaled_root`). A sweep's run of readings at one depth is
-taken for a wall seen square on only if the beams along that wall's normal do not see through
-it: a door jamb's edge echoes at one depth too (:meth:`Explorer._sweep_shift`). The first
-sweep, at the start, reads the range to the edges of the first space's doors as well: a start
-facing a door sees no wall there, only the jambs (:meth:`Explorer._register_start`).
+the door's fault: the robot drives out the way a sweep reads farthest, fixes its pose, and tries
+the door again later (:meth:`Explorer._escape`). A first space left with no way on (no door, no
+open side, no corridor leaving at a corner, where the exploration would end) takes an opening
+the wall following saw outside its final rectangle for one, through the side it lies beyond
+(:meth:`Explorer._way_out`): the space is no rectangle, and the fit took part of it for the
+whole. A wall loop that strays out of its space's refitted rectangle comes back to the start of
+its next side and goes on, until every wall has been driven along. Once nothing is left to
+explore, the map is relaxed (:func:`core.mapper.relax`: rooms side by side share a wall,
+whatever chains of doors placed them) and the robot moved with the space it is in. The first
+space is explored before the distance scale is learned: where it is longer than the sonar
+reaches, its length may be the wheels' reading, and it is rescaled by the learned scale if the
+map then agrees with itself better (:meth:`Explorer._rescaled_root`). A sweep's run of readings
+at one depth is taken for a wall seen square on only if the beams along that wall's normal do
+not see through it: a door jamb's edge echoes at one depth too (:meth:`Explorer._sweep_shift`).
+The first sweep, at the start, reads the range to the edges of the first space's doors as well:
+a start facing a door sees no wall there, only the jambs (:meth:`Explorer._register_start`).
 
 What the robot knows and what the simulator knows are kept apart: the mapper sees only
 odometry and sonar ranges; the true pose (``world``) is used to simulate them, to keep the
@@ -607,6 +607,8 @@ class Explorer:
             "passages_failed": 0,
             # Passages out of a first space that had no other way on (Explorer._way_out).
             "ways_out": 0,
+            # Wall loops brought back into their space after straying out of it.
+            "loop_returns": 0,
         }
         self._frame = Pose2.identity()  # the first space's frame in the mapper's frame
         self._from_mapper = self._frame.inverse()  # mapper frame -> map frame
@@ -1942,7 +1944,9 @@ class Explorer:
         four sides the rectangle is refitted with everything seen, and the loop goes on,
         side after side (at most :data:`MAX_SIDES`), until every wall of it has been driven
         along: a first rectangle much smaller than the space (a corridor whose ends were out
-        of range) is not taken for the whole space.
+        of range) is not taken for the whole space. A loop that strays out of the refitted
+        rectangle (along a wall the fit did not take, or out through an opening) is brought
+        back to the start of its next side and goes on.
 
         The refits turn at most ``span_deg`` from ``reference``, as the space's final fit.
 
@@ -1976,7 +1980,17 @@ class Explorer:
                 if all(self._followed(space, w, track) >= need for w in sides):
                     break
                 if not space.contains(self.estimate.xy, margin=-0.3):
-                    break  # the loop strayed out of the space: no more sides from here
+                    # The loop strayed out of the space (along a wall the fit did not take,
+                    # or through an opening): back in, at the next side's start, to drive
+                    # the walls not yet driven along.
+                    nxt = (first + k + 1) % 4
+                    hu, hv = max(space.width / 2 - d, 0.05), max(space.height / 2 - d, 0.05)
+                    su, sv = inner[nxt]
+                    back = space.pose.apply(np.array([su * hu, sv * hv]))
+                    ok = yield from self._go_to(back, space)
+                    if not ok:
+                        break
+                    self.counters["loop_returns"] += 1
         return openings
 
     def _followed(self, space: Space, wall: str, track: list[tuple[str, FloatArray]]) -> float:

@@ -383,6 +383,22 @@ def test_a_first_space_with_no_way_on_is_left_through_an_opening_seen_beyond_it(
     assert row["rooms_matched"] >= 2
 
 
+def test_a_wall_loop_that_strays_out_of_its_space_comes_back_for_the_walls_left(
+    ipa: Path,
+) -> None:
+    # office_f seed 16: a wall loop strays out of its refitted rectangle. Ended there, as it
+    # was, it left walls with doors in them never driven along, and 13 of the 26 true rooms
+    # were matched. Brought back to the next side's start, the loop drives them: measured,
+    # every room matched.
+    scenario = load_scenario(str(ipa / "office_f.yaml"))
+    ex = scenario.explorer(ExploreOptions(seed=16))
+    ex.run()
+    assert ex.reason == "explored" and ex.counters["loop_returns"] >= 1
+    row = run_one(str(ipa / "office_f.yaml"), 16)["row"]
+    assert row["truth_rooms"] == 26 and row["rooms_matched"] >= 24
+    assert row["room_precision"] >= 0.9
+
+
 def test_the_legs_of_office_b_s_ring_corridor_are_pieces_not_false_rooms(ipa: Path) -> None:
     # office_b's rooms stand around a corridor that rings a block: the benchmark leaves it
     # out (no rectangle), and the explorer maps its legs as rectangles of their own.
@@ -400,13 +416,13 @@ def test_the_legs_of_office_b_s_ring_corridor_are_pieces_not_false_rooms(ipa: Pa
 
 
 def test_the_passages_given_up_are_counted_by_why(ipa: Path) -> None:
-    # On lab_b seed 0 the robot loses its way back to some spaces (their doors are dropped
-    # unreached) and fails at a couple of doors it did get to.
-    payload = run_one(str(ipa / "lab_b_scan.yaml"), 0)
+    # On lab_b seed 1 the robot loses its way back to some spaces (their doors are dropped
+    # unreached) and fails at a door it did get to.
+    payload = run_one(str(ipa / "lab_b_scan.yaml"), 1)
     row = payload["row"]
     assert row["status"] == "ok" and row["finished"], row["error"]
     unreached, failed = row["passages_unreached"], row["passages_failed"]
-    assert unreached >= 3 and failed >= 1  # 8 and 2 measured
+    assert unreached >= 3 and failed >= 1  # 9 and 1 measured
     # A finished run leaves no passage in its queue: every one still leading nowhere was
     # given up, for one reason or the other.
     open_ = [p for p in payload["map"]["passages"] if p["to"] is None]
