@@ -1956,8 +1956,14 @@ class Explorer:
         openings: list[SideOpening] = []
         sides = ["bottom", "right", "top", "left"]  # wall on the right, driving CCW
         inner = [(-1, -1), (1, -1), (1, 1), (-1, 1)]  # start corner of each side
-        hu, hv = max(space.width / 2 - d, 0.05), max(space.height / 2 - d, 0.05)
-        corners = [space.pose.apply(np.array([su * hu, sv * hv])) for su, sv in inner]
+
+        def start_of(rect: Space, i: int) -> FloatArray:
+            """Where side ``i`` of ``rect`` starts: its inner corner, a follow distance in."""
+            hu, hv = max(rect.width / 2 - d, 0.05), max(rect.height / 2 - d, 0.05)
+            su, sv = inner[i]
+            return rect.pose.apply(np.array([su * hu, sv * hv]))
+
+        corners = [start_of(space, i) for i in range(4)]
         here = self.estimate.xy
         first = int(np.argmin([np.hypot(*(c - here)) for c in corners]))
         yield from self._go_to(corners[first], space)
@@ -1983,10 +1989,7 @@ class Explorer:
                     # The loop strayed out of the space (along a wall the fit did not take,
                     # or through an opening): back in, at the next side's start, to drive
                     # the walls not yet driven along.
-                    nxt = (first + k + 1) % 4
-                    hu, hv = max(space.width / 2 - d, 0.05), max(space.height / 2 - d, 0.05)
-                    su, sv = inner[nxt]
-                    back = space.pose.apply(np.array([su * hu, sv * hv]))
+                    back = start_of(space, (first + k + 1) % 4)
                     ok = yield from self._go_to(back, space)
                     if not ok:
                         break
