@@ -11,6 +11,7 @@ import subprocess
 import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -24,7 +25,7 @@ from core.evaluation import (
     pose_svg,
     run_one,
 )
-from core.explorer import ExploreOptions
+from core.explorer import ExploreOptions, Explorer
 from core.scenario import load_scenario
 
 WORLDS = ["empty_room", "cluttered"]
@@ -364,6 +365,14 @@ def test_occupancy_world_is_scored_against_the_benchmark_truth(ipa: Path) -> Non
     assert len(scene["walls"]) > 50
 
 
+def _explored_and_scored(world: Path, seed: int) -> tuple[Explorer, dict[str, Any]]:
+    """The finished explorer of ``world`` (its counters) and the row of the same run, which
+    replays it bit for bit and scores it."""
+    ex = load_scenario(str(world)).explorer(ExploreOptions(seed=seed))
+    ex.run()
+    return ex, run_one(str(world), seed)["row"]
+
+
 def test_a_first_space_with_no_way_on_is_left_through_an_opening_seen_beyond_it(
     ipa: Path,
 ) -> None:
@@ -372,14 +381,11 @@ def test_a_first_space_with_no_way_on_is_left_through_an_opening_seen_beyond_it(
     # seen 1.5 m beyond that rectangle, was dropped: the run ended in the start room, with no
     # passage. Taken as the way out, the robot maps the corridor and a room off it
     # (measured: 3 spaces, 2 true rooms matched, against 1 and 1).
-    scenario = load_scenario(str(ipa / "office_h.yaml"))
-    ex = scenario.explorer(ExploreOptions(seed=5))
-    ex.run()
+    ex, row = _explored_and_scored(ipa / "office_h.yaml", 5)
     assert ex.reason == "explored" and ex.counters["ways_out"] >= 1
     first = [p for p in ex.map.passages if p.origin == 0]
     assert any(p.dest is not None for p in first)  # driven through, into a space of its own
     assert len(ex.map.spaces) >= 2
-    row = run_one(str(ipa / "office_h.yaml"), 5)["row"]
     assert row["rooms_matched"] >= 2
 
 
@@ -390,11 +396,8 @@ def test_a_wall_loop_that_strays_out_of_its_space_comes_back_for_the_walls_left(
     # was, it left walls with doors in them never driven along, and 13 of the 26 true rooms
     # were matched. Brought back to the next side's start, the loop drives them: measured,
     # every room matched.
-    scenario = load_scenario(str(ipa / "office_f.yaml"))
-    ex = scenario.explorer(ExploreOptions(seed=16))
-    ex.run()
+    ex, row = _explored_and_scored(ipa / "office_f.yaml", 16)
     assert ex.reason == "explored" and ex.counters["loop_returns"] >= 1
-    row = run_one(str(ipa / "office_f.yaml"), 16)["row"]
     assert row["truth_rooms"] == 26 and row["rooms_matched"] >= 24
     assert row["room_precision"] >= 0.9
 
