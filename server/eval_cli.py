@@ -25,7 +25,6 @@ defaults.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import tempfile
 from collections.abc import Callable
@@ -33,7 +32,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from core.compare import SAMPLES, compare, comparison_markdown, load_eval, load_settings
-from core.evaluation import MAX_FIRST_SEED, MAX_SEEDS, RunResult, evaluate
+from core.evaluation import MAX_FIRST_SEED, MAX_SEEDS, RunResult, check_settings, evaluate
 from core.floorplan import builtin_names
 from core.validate import whole_number
 
@@ -78,11 +77,8 @@ def progress_printer(stream: IO[str] | None = None) -> Callable[[int, int, RunRe
     return report
 
 
-#: Range of each exploration setting the command line takes, as (flag, low, high).
-_SETTING_FLAGS = {
-    "odometry_noise": ("--odometry-noise", 0.0, 10.0),
-    "sonar_noise": ("--sonar-noise", 0.0, 0.5),
-}
+#: The exploration settings the command line takes a number for, and their flags.
+_SETTING_FLAGS = {"odometry_noise": "--odometry-noise", "sonar_noise": "--sonar-noise"}
 
 
 def settings_from(args: argparse.Namespace) -> dict[str, Any]:
@@ -91,20 +87,24 @@ def settings_from(args: argparse.Namespace) -> dict[str, Any]:
     Raises
     ------
     ValueError
-        A value out of its range, naming the flag.
+        A value out of its range (:func:`core.evaluation.check_settings`), naming the flag.
     """
-    settings: dict[str, Any] = {}
-    for name, (flag, lo, hi) in _SETTING_FLAGS.items():
-        value = getattr(args, name)
-        if value is None:
-            continue
-        if not (math.isfinite(value) and lo <= value <= hi):
-            raise ValueError(f"{flag} must be a number from {lo:g} to {hi:g}, got {value:g}")
-        settings[name] = float(value)
+    settings: dict[str, Any] = {
+        name: float(getattr(args, name))
+        for name in _SETTING_FLAGS
+        if getattr(args, name) is not None
+    }
     if args.no_pose_correction:
         settings["pose_correction"] = False
     if args.no_anchors:
         settings["anchors"] = False
+    try:
+        check_settings(settings)
+    except ValueError as exc:
+        message = str(exc)
+        for name, flag in _SETTING_FLAGS.items():
+            message = message.replace(name, flag)
+        raise ValueError(message) from None
     return settings
 
 
