@@ -26,7 +26,10 @@ rectangle, fitted a step past the door, put it (:func:`_carried_offset`). Passag
 openings the side sonar sees in the wall followed, and doors flush with a corner, which it does
 not: one the side runs into, seen through by the front sonar (:meth:`Explorer._door_ahead`; a
 side driven along no wall, across an open end the fit closed, backs out of that door's mouth),
-and one the corner the side stops at cuts short (:func:`_cut_at_corner`). A try at a door that
+and one the corner the side stops at cuts short (:func:`_cut_at_corner`). An opening wider
+than a door that runs on into a corner (a corridor leaving there, or a wall out of sight) is
+a passage only in a space with no other way on; elsewhere it is set aside, and tried once
+every passage has been, where it leads out of every space mapped by then. A try at a door that
 reached none of its approaches (the robot wedged against something it believes far off) is not
 the door's fault: the robot drives out the way a sweep reads farthest, fixes its pose, and tries
 the door again later (:meth:`Explorer._escape`). A first space left with no way on (no door, no
@@ -609,6 +612,8 @@ class Explorer:
             "ways_out": 0,
             # Wall loops brought back into their space after straying out of it.
             "loop_returns": 0,
+            # Corner openings set aside, then taken for passages once nothing else was left.
+            "reserve_passages": 0,
         }
         self._frame = Pose2.identity()  # the first space's frame in the mapper's frame
         self._from_mapper = self._frame.inverse()  # mapper frame -> map frame
@@ -624,6 +629,9 @@ class Explorer:
         self._last_sweep: tuple[FloatArray, Pose2] | None = None
         self._frame_fixed = False
         self._queue: deque[int] = deque()
+        # Corner openings of spaces that had another way on: (space id, wall, offset along
+        # it, width), tried once every passage has been.
+        self._reserve: deque[tuple[int, str, float, float]] = deque()
         self._tries: dict[int, int] = {}
         self._approached = True
         self._beyond: tuple[FloatArray, FloatArray] | None = None
@@ -1524,20 +1532,29 @@ class Explorer:
         found += ahead
         if not found:
             # No door out: a corridor leaving at a corner (its side wall simply ends) is the
-            # only way on. Elsewhere such an opening is more often a wall out of sight.
+            # only way on. Elsewhere such an opening is more often a wall out of sight: it
+            # is set aside, to be tried once nothing else is left.
             found = corners
+        else:
+            self._reserve.extend((space_id, w, offset, width) for w, offset, width in corners)
         if not found and space_id == 0:
             # The first space with no way on ends the exploration. An opening the wall
             # following saw outside the final rectangle is then the way on: the space is no
             # rectangle, and the fit took part of it for the whole.
             found = self._way_out(space, openings)
             self.counters["ways_out"] += len(found)
+        yield from self._add_passages(space, found)
+        return None
+
+    def _add_passages(self, space: Space, found: list[tuple[str, float, float]]) -> Iterator[Event]:
+        """Make passages of ``space`` of openings (wall, offset along it, width), queued to
+        explore; one at a passage another space already has there joins the two."""
         for w, offset, width in found:
             xy = space.wall_point(w, offset)
-            known = self.map.passage_near(xy, 0.6, exclude_origin=space_id)
+            known = self.map.passage_near(xy, 0.6, exclude_origin=space.id)
             if known is not None:
                 if known.dest is None:
-                    self.map = self.map.with_passage(replace(known, dest=space_id))
+                    self.map = self.map.with_passage(replace(known, dest=space.id))
                     yield self._event("passage_found", {"passage": self._passage_dict(known.id)})
                 continue
             traversable = width >= 2 * self.options.robot_radius + 0.15
@@ -1546,7 +1563,6 @@ class Explorer:
             if traversable:
                 self._queue.append(p.id)
             yield self._event("passage_found", {"passage": self._passage_dict(p.id)})
-        return None
 
     def _way_out(self, space: Space, openings: list[SideOpening]) -> list[tuple[str, float, float]]:
         """Openings seen beyond the walls of ``space`` as passages through them: (wall,
@@ -2674,7 +2690,18 @@ class Explorer:
     def _run(self) -> Iterator[Event]:
         yield self._pose_event()
         yield from self._explore_space(entry=None)
-        while self._queue:
+        while self._queue or self._reserve:
+            if not self._queue:
+                # Every passage tried: the corner openings set aside, where they lead out of
+                # the space (not into one mapped since, nor onto a passage there).
+                space_id, w, offset, width = self._reserve.popleft()
+                space = self.map.space(space_id)
+                xy = space.wall_point(w, offset) + space.normal(w) * (self.options.wall_gap + 0.6)
+                if self.map.space_at(xy, margin=0.05) is None:
+                    before = len(self.map.passages)
+                    yield from self._add_passages(space, [(w, offset, width)])
+                    self.counters["reserve_passages"] += len(self.map.passages) - before
+                continue
             passage = self.map.passage(self._queue.popleft())
             if passage.dest is not None:
                 continue

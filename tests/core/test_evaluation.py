@@ -402,6 +402,17 @@ def test_a_wall_loop_that_strays_out_of_its_space_comes_back_for_the_walls_left(
     assert row["room_precision"] >= 0.9
 
 
+def test_corner_openings_set_aside_are_tried_once_every_passage_has_been(ipa: Path) -> None:
+    # office_d seed 2: the fourth space's wall loop saw a 4.6 m opening run on into a corner.
+    # The space had doors, so the opening was set aside, and the run ended after 5 spaces,
+    # 3 true rooms matched of 24. Tried once every passage had been, it leads on into the
+    # rest of the floor (measured: 20 more spaces, 11 rooms matched).
+    ex, row = _explored_and_scored(ipa / "office_d.yaml", 2)
+    assert ex.reason == "explored" and ex.counters["reserve_passages"] >= 1
+    assert len(ex.map.spaces) >= 15
+    assert row["rooms_matched"] >= 9
+
+
 def test_the_legs_of_office_b_s_ring_corridor_are_pieces_not_false_rooms(ipa: Path) -> None:
     # office_b's rooms stand around a corridor that rings a block: the benchmark leaves it
     # out (no rectangle), and the explorer maps its legs as rectangles of their own.
