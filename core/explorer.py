@@ -487,9 +487,16 @@ def _swept_clear(a: FloatArray, b: FloatArray, segments: FloatArray, radius: flo
     """Whether the segment a–b keeps at least ``radius`` from every segment [m]."""
     dx, dy = b[0] - a[0], b[1] - a[1]
     dd = dx * dx + dy * dy
+    # The path's bounding box, grown by the radius: a segment wholly outside it is farther
+    # than the radius from the path (a furnished floor has thousands, nearly all far off).
+    lo_x, hi_x = min(a[0], b[0]) - radius, max(a[0], b[0]) + radius
+    lo_y, hi_y = min(a[1], b[1]) - radius, max(a[1], b[1]) + radius
     for k in range(segments.shape[0]):
         px, py = segments[k, 0, 0], segments[k, 0, 1]
-        ex, ey = segments[k, 1, 0] - px, segments[k, 1, 1] - py
+        qx, qy = segments[k, 1, 0], segments[k, 1, 1]
+        if max(px, qx) < lo_x or min(px, qx) > hi_x or max(py, qy) < lo_y or min(py, qy) > hi_y:
+            continue
+        ex, ey = qx - px, qy - py
         denom = dx * ey - dy * ex
         wx, wy = px - a[0], py - a[1]
         if abs(denom) > 1e-12:
