@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from core.events import EVENT_KINDS, Event
-from core.explorer import MAX_STEP_DEPTH, ExploreOptions, Explorer, SideOpening
+from core.explorer import MAX_STEP_DEPTH, ExploreOptions, Explorer, SideOpening, _swept_clear
 from core.floorplan import FloorPlan, builtin_plan, builtin_plans
 from core.geometry import Pose2, wrap_angle
 from core.mapper import Passage, Space
@@ -1167,3 +1167,45 @@ def test_a_side_along_an_open_end_backs_out_of_a_door_in_the_next_wall() -> None
     explorer.run()
     score = score_map(explorer.map_dict(), Truth.from_plan(floor))
     assert score.room_recall == 1.0 and score.door_recall == 1.0
+
+
+def _point_to_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    ab = b - a
+    t = 0.0 if not ab @ ab else min(1.0, max(0.0, float((p - a) @ ab / (ab @ ab))))
+    return float(np.hypot(*(a + t * ab - p)))
+
+
+def _crosses(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> bool:
+    def side(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> float:
+        return float((q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]))
+
+    return side(a, b, c) * side(a, b, d) < 0 and side(c, d, a) * side(c, d, b) < 0
+
+
+def test_a_swept_path_is_clear_exactly_when_every_wall_keeps_the_radius() -> None:
+    # Against a reference written out plainly: the path is clear when it crosses no wall
+    # and every end of either segment is at least the radius from the other segment. Walls
+    # lie all about the paths, many just outside a path's bounding box grown by the radius
+    # (which the kernel skips without measuring), so a skip that is not exact shows here.
+    rng = np.random.default_rng(7)
+    agree = blocked = 0
+    for _ in range(400):
+        a, b = rng.uniform(0.0, 4.0, size=(2, 2))
+        radius = float(rng.uniform(0.05, 0.6))
+        walls = rng.uniform(-1.0, 5.0, size=(12, 2, 2))
+        walls[:, 1] = walls[:, 0] + rng.uniform(-0.8, 0.8, size=(12, 2))
+        want = True
+        for c, d in walls:
+            near = min(
+                _point_to_segment(a, c, d),
+                _point_to_segment(b, c, d),
+                _point_to_segment(c, a, b),
+                _point_to_segment(d, a, b),
+            )
+            if _crosses(a, b, c, d) or near < radius:
+                want = False
+        got = bool(_swept_clear(a, b, walls, radius))
+        agree += got == want
+        blocked += not want
+    assert agree == 400
+    assert 50 <= blocked <= 350  # both answers well represented
