@@ -2694,6 +2694,11 @@ class Explorer:
             self._queue.append(passage.id)
         return tries < 3
 
+    def _space_beyond(self, space: Space, wall: str, xy: FloatArray) -> Space | None:
+        """The mapped space a step through ``space``'s ``wall`` at ``xy`` leads into, if any."""
+        beyond = xy + space.normal(wall) * (self.options.wall_gap + 0.6)
+        return self.map.space_at(beyond, margin=0.05)
+
     def _run(self) -> Iterator[Event]:
         yield self._pose_event()
         yield from self._explore_space(entry=None)
@@ -2703,8 +2708,7 @@ class Explorer:
                 # the space (not into one mapped since, nor onto a passage there).
                 space_id, w, offset, width = self._reserve.popleft()
                 space = self.map.space(space_id)
-                xy = space.wall_point(w, offset) + space.normal(w) * (self.options.wall_gap + 0.6)
-                if self.map.space_at(xy, margin=0.05) is None:
+                if self._space_beyond(space, w, space.wall_point(w, offset)) is None:
                     before = len(self.map.passages)
                     yield from self._add_passages(space, [(w, offset, width)])
                     self.counters["reserve_passages"] += len(self.map.passages) - before
@@ -2713,8 +2717,7 @@ class Explorer:
             if passage.dest is not None:
                 continue
             origin = self.map.space(passage.origin)
-            beyond = passage.xy + origin.normal(passage.wall) * (self.options.wall_gap + 0.6)
-            known = self.map.space_at(beyond, margin=0.05)
+            known = self._space_beyond(origin, passage.wall, passage.xy)
             if known is not None and known.id != origin.id:
                 self.map = self.map.with_passage(replace(passage, dest=known.id))
                 yield self._event("passage_found", {"passage": self._passage_dict(passage.id)})
