@@ -219,6 +219,8 @@ OPEN_SIDE_SHARE = 0.3
 DOOR_LINE_TOL = 0.5
 #: How far the robot drives out into the open when every way to a door was blocked [m].
 ESCAPE_DISTANCE = 1.0
+#: How far outside the first space's rectangle a sweep of it may have been taken [m].
+HOLD_MARGIN = 0.3
 #: Largest position correction taken from one ring firing against a rectangle [m].
 MAX_POSITION_FIX = 0.4
 #: … and along an axis where two opposite walls confirm it [m]
@@ -1396,6 +1398,7 @@ class Explorer:
         # rectangle that the wall following starts from.
         points: list[FloatArray] = []
         scans: list[FloatArray] = []
+        origins = [self.estimate.xy]  # where the sweeps of ``points`` were taken
         self._beyond = None
         if entry is not None:
             parent = self.map.space(entry.origin)
@@ -1423,12 +1426,16 @@ class Explorer:
                 refit = self._fit(points, space_id, near=parallel, band=wide)
                 space = self._open_sides(refit) or space
         for _ in range(6):
-            if space is not None:
+            # The robot stands in the space it fits. In the middle of a large first room
+            # (office_h's is 11.7 m square, the sonars reach 5 m) a sweep may see nothing,
+            # or a wall or two, to which a thin rectangle beside the robot is fitted: move
+            # and look again. (In a space entered by a door, a fit is kept as it is.)
+            if space is not None and (entry is not None or self._holds(space, origins)):
                 break
-            # Nothing in sonar range (the middle of a large hall): move and look again.
             yield from self._wander(2.0)
+            origins.append(self.estimate.xy)
             yield from self._sweep(points)
-            space = self._fit(points, space_id, near=parallel, band=wide)
+            space = self._fit(points, space_id, near=parallel, band=wide) or space
         if space is None:
             return None
         yield self._room_event(space, final=False)
@@ -1552,6 +1559,12 @@ class Explorer:
             self.counters["ways_out"] += len(found)
         yield from self._add_passages(space, found)
         return None
+
+    @staticmethod
+    def _holds(space: Space, origins: list[FloatArray]) -> bool:
+        """Whether every place in ``origins`` lies in ``space``, give or take
+        :data:`HOLD_MARGIN`."""
+        return all(space.contains(o, margin=-HOLD_MARGIN) for o in origins)
 
     def _add_passages(self, space: Space, found: list[tuple[str, float, float]]) -> Iterator[Event]:
         """Make passages of ``space`` of openings (wall, offset along it, width), queued to

@@ -376,17 +376,19 @@ def _explored_and_scored(world: Path, seed: int) -> tuple[Explorer, dict[str, An
 def test_a_first_space_with_no_way_on_is_left_through_an_opening_seen_beyond_it(
     ipa: Path,
 ) -> None:
-    # office_h's start room is an L: open at its corner onto the ring corridor. On seed 5
-    # its fit takes the room's west part (7.95 m of 11.6), and the opening onto the corridor,
-    # seen 1.5 m beyond that rectangle, was dropped: the run ended in the start room, with no
-    # passage. Taken as the way out, the robot maps the corridor and a room off it
-    # (measured: 3 spaces, 2 true rooms matched, against 1 and 1).
-    ex, row = _explored_and_scored(ipa / "office_h.yaml", 5)
+    # On lab_a seed 10 the final fit takes a 1.25 × 12.3 m strip beside the start room for
+    # the first space. The two openings the wall loop saw were seen from walls the refit
+    # moved; they lie on the strip's west side (one 0.06 m beyond it), where no wall was
+    # followed. Dropped, they left the run in that one false space. Taken as the ways out,
+    # they lead into the start room, mapped as a space of its own (measured: 2 spaces, 1
+    # true room matched, against 1 and 0). (office_h seed 5, where this was first seen, now
+    # fits its start room whole.)
+    ex, row = _explored_and_scored(ipa / "lab_a_scan.yaml", 10)
     assert ex.reason == "explored" and ex.counters["ways_out"] >= 1
     first = [p for p in ex.map.passages if p.origin == 0]
     assert any(p.dest is not None for p in first)  # driven through, into a space of its own
     assert len(ex.map.spaces) >= 2
-    assert row["rooms_matched"] >= 2
+    assert row["rooms_matched"] >= 1
 
 
 def test_a_wall_loop_that_strays_out_of_its_space_comes_back_for_the_walls_left(
@@ -400,6 +402,19 @@ def test_a_wall_loop_that_strays_out_of_its_space_comes_back_for_the_walls_left(
     assert ex.reason == "explored" and ex.counters["loop_returns"] >= 1
     assert row["truth_rooms"] == 26 and row["rooms_matched"] >= 24
     assert row["room_precision"] >= 0.9
+
+
+def test_a_first_rectangle_beside_the_robot_is_looked_past(ipa: Path) -> None:
+    # office_h's start room is 11.7 m square: from its middle the sonars (5 m) see no wall.
+    # On seed 18 the first sweep saw nothing, the robot moved 2 m and the next sweep saw one
+    # wall, to which a thin rectangle was fitted beside the robot, not round it. That box
+    # was the whole map (1 space, no room matched). A first fit that leaves out a place a
+    # sweep was taken from is now no fit: the robot moves on and looks again (measured: 13
+    # spaces, 5 true rooms matched).
+    ex, row = _explored_and_scored(ipa / "office_h.yaml", 18)
+    assert ex.reason == "explored"
+    assert len(ex.map.spaces) >= 8
+    assert row["rooms_matched"] >= 3
 
 
 def test_corner_openings_set_aside_are_tried_once_every_passage_has_been(ipa: Path) -> None:
