@@ -36,10 +36,15 @@ the door again later (:meth:`Explorer._escape`). A first space left with no way 
 open side, no corridor leaving at a corner, where the exploration would end) takes an opening
 the wall following saw outside its final rectangle for one, through the side it lies beyond
 (:meth:`Explorer._way_out`): the space is no rectangle, and the fit took part of it for the
-whole. A wall loop that strays out of its space's refitted rectangle comes back to the start of
-its next side and goes on, until every wall has been driven along. Once nothing is left to
-explore, the map is relaxed (:func:`core.mapper.relax`: rooms side by side share a wall,
-whatever chains of doors placed them) and the robot moved with the space it is in. The first
+whole. In every other space, a door-wide such opening beyond a corridor's end (a door in an
+end wall the rectangle stops short of) is tried last of all, once the corner openings set
+aside have been, where it leads out of every space mapped by then and onto no passage; it
+joins the map only once the robot is through it, and the space behind is not anchored to it
+(it stands on the wall, the door beyond it), nor to a first space's way out. A wall loop
+that strays out of its space's refitted rectangle comes back to the start of its next side and
+goes on, until every wall has been driven along. Once nothing is left to explore, the map is
+relaxed (:func:`core.mapper.relax`: rooms side by side share a wall, whatever chains of doors
+placed them) and the robot moved with the space it is in. The first
 space is explored before the distance scale is learned: where it is longer than the sonar
 reaches, its length may be the wheels' reading, and it is rescaled by the learned scale if the
 map then agrees with itself better (:meth:`Explorer._rescaled_root`). A sweep's run of readings
@@ -221,6 +226,11 @@ DOOR_LINE_TOL = 0.5
 ESCAPE_DISTANCE = 1.0
 #: How far outside the first space's rectangle a sweep of it may have been taken [m].
 HOLD_MARGIN = 0.3
+#: Widest opening seen beyond a space's walls that is tried once nothing else is left [m]
+#: (a door with the beam's footprint; wider ones lead on into halls, mapped wrong).
+LAST_RESORT_WIDTH = 1.3
+#: A space this many times longer than wide is a corridor [-].
+CORRIDOR_ASPECT = 2.5
 #: Largest position correction taken from one ring firing against a rectangle [m].
 MAX_POSITION_FIX = 0.4
 #: … and along an axis where two opposite walls confirm it [m]
@@ -623,6 +633,9 @@ class Explorer:
             "loop_returns": 0,
             # Corner openings set aside, then taken for passages once nothing else was left.
             "reserve_passages": 0,
+            # Openings seen beyond a space's walls, tried once nothing else was left, and
+            # driven through.
+            "last_resort_passages": 0,
         }
         self._frame = Pose2.identity()  # the first space's frame in the mapper's frame
         self._from_mapper = self._frame.inverse()  # mapper frame -> map frame
@@ -641,6 +654,11 @@ class Explorer:
         # Corner openings of spaces that had another way on: (space id, wall, offset along
         # it, width), tried once every passage has been.
         self._reserve: deque[tuple[int, str, float, float]] = deque()
+        # Openings seen beyond the walls of a space (the same tuples), tried after those.
+        self._last_resort: deque[tuple[int, str, float, float]] = deque()
+        # Passages put on a wall for an opening seen beyond it: the space behind is not
+        # anchored to them (the opening is not where the passage is).
+        self._off_wall: set[int] = set()
         self._tries: dict[int, int] = {}
         self._approached = True
         self._beyond: tuple[FloatArray, FloatArray] | None = None
@@ -1482,6 +1500,23 @@ class Explorer:
             if not any(f[0] == a[0] and abs(f[1] - a[1]) < (f[2] + a[2]) / 2 for f in found)
         ]
 
+        # Doors seen beyond a corridor's end (its rectangle stops short of the end wall),
+        # not already taken: the last resort, once nothing else is left.
+        taken = found + corners + ahead
+        ends = (
+            ("left", "right")
+            if space.width >= CORRIDOR_ASPECT * space.height
+            else ("top", "bottom")
+            if space.height >= CORRIDOR_ASPECT * space.width
+            else ()
+        )
+        beyond = [
+            w
+            for w in self._way_out(space, openings)
+            if w[2] <= LAST_RESORT_WIDTH
+            and w[0] in ends
+            and not any(t[0] == w[0] and abs(t[1] - w[1]) < (t[2] + w[2]) / 2 + 0.3 for t in taken)
+        ]
         if entry is not None:
             entry_xy = entry.xy
             # The wall of this space that faces the parent's wall with the entry on it.
@@ -1506,7 +1541,7 @@ class Explorer:
                 ]
                 for kept in (corners, ahead)
             )
-            if self.options.anchors:
+            if self.options.anchors and entry.id not in self._off_wall:
                 # The door's place along the wall, as the first rectangle saw it from a step
                 # past it and as the wall following saw its opening: their mean, or the one
                 # there is. Each goes wrong on its own: an opening on a short wall is cut
@@ -1557,6 +1592,11 @@ class Explorer:
             # rectangle, and the fit took part of it for the whole.
             found = self._way_out(space, openings)
             self.counters["ways_out"] += len(found)
+            first_new = len(self.map.passages)
+            yield from self._add_passages(space, found)
+            self._off_wall.update(range(first_new, len(self.map.passages)))
+            return None
+        self._last_resort.extend((space_id, w, offset, width) for w, offset, width in beyond)
         yield from self._add_passages(space, found)
         return None
 
@@ -2707,6 +2747,22 @@ class Explorer:
             self._queue.append(passage.id)
         return tries < 3
 
+    def _try_opening(self, space: Space, wall: str, offset: float, width: float) -> Iterator[Event]:
+        """Try an opening seen beyond ``space``'s ``wall`` (at ``offset`` along it, ``width``
+        wide) as a passage, and explore the space behind it; it joins the map only once the
+        robot is through (a guess that fails leaves no door in the map)."""
+        if width < 2 * self.options.robot_radius + 0.15:
+            return
+        passage = place_passage(space, len(self.map.passages), wall, offset, width, True)
+        reached = yield from self._navigate(space.id)
+        if not reached or not (yield from self._traverse(passage, forward=True)):
+            return
+        self.counters["last_resort_passages"] += 1
+        self._off_wall.add(passage.id)
+        self.map = self.map.with_passage(passage)
+        yield self._event("passage_found", {"passage": self._passage_dict(passage.id)})
+        yield from self._explore_space(entry=passage)
+
     def _space_beyond(self, space: Space, wall: str, xy: FloatArray) -> Space | None:
         """The mapped space a step through ``space``'s ``wall`` at ``xy`` leads into, if any."""
         beyond = xy + space.normal(wall) * (self.options.wall_gap + 0.6)
@@ -2715,16 +2771,23 @@ class Explorer:
     def _run(self) -> Iterator[Event]:
         yield self._pose_event()
         yield from self._explore_space(entry=None)
-        while self._queue or self._reserve:
+        while self._queue or self._reserve or self._last_resort:
             if not self._queue:
-                # Every passage tried: the corner openings set aside, where they lead out of
-                # the space (not into one mapped since, nor onto a passage there).
-                space_id, w, offset, width = self._reserve.popleft()
+                # Every passage tried: the corner openings set aside, then the openings seen
+                # beyond a space's walls, where they lead out of the space (not into one
+                # mapped since, nor, for the latter, onto a passage already there).
+                pool = self._reserve or self._last_resort
+                space_id, w, offset, width = pool.popleft()
                 space = self.map.space(space_id)
-                if self._space_beyond(space, w, space.wall_point(w, offset)) is None:
+                xy = space.wall_point(w, offset)
+                if self._space_beyond(space, w, xy) is not None:
+                    continue
+                if pool is self._reserve:
                     before = len(self.map.passages)
                     yield from self._add_passages(space, [(w, offset, width)])
                     self.counters["reserve_passages"] += len(self.map.passages) - before
+                elif self.map.passage_near(xy, 0.6) is None:
+                    yield from self._try_opening(space, w, offset, width)
                 continue
             passage = self.map.passage(self._queue.popleft())
             if passage.dest is not None:

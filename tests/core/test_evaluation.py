@@ -428,6 +428,23 @@ def test_corner_openings_set_aside_are_tried_once_every_passage_has_been(ipa: Pa
     assert row["rooms_matched"] >= 9
 
 
+def test_openings_seen_beyond_a_space_are_tried_once_nothing_else_is_left(ipa: Path) -> None:
+    # office_f seed 3: the 40 m corridor's rectangle ends 0.8 m short of its end wall, and
+    # the door in that wall, seen while the wall loop followed it, lay off the rectangle's
+    # walls. The corridor had doors of its own, so that one was dropped, and the run ended
+    # with 14 of the 26 true rooms matched. Tried once every passage and every corner
+    # opening set aside had been, it leads on to the rest of the floor (measured: 25 rooms
+    # matched, 26 map rooms scored).
+    ex, row = _explored_and_scored(ipa / "office_f.yaml", 3)
+    assert ex.reason == "explored" and ex.counters["last_resort_passages"] >= 1
+    assert row["truth_rooms"] == 26 and row["rooms_matched"] >= 22
+    assert row["room_precision"] >= 0.85
+    # A try that did not get through left no passage behind: every passage either leads
+    # somewhere, or was a door seen on a wall.
+    guessed = [p for p in ex.map.passages if p.id in ex._off_wall]
+    assert guessed and all(p.dest is not None for p in guessed)
+
+
 def test_the_legs_of_office_b_s_ring_corridor_are_pieces_not_false_rooms(ipa: Path) -> None:
     # office_b's rooms stand around a corridor that rings a block: the benchmark leaves it
     # out (no rectangle), and the explorer maps its legs as rectangles of their own.
