@@ -1606,6 +1606,11 @@ class Explorer:
         :data:`HOLD_MARGIN`."""
         return all(space.contains(o, margin=-HOLD_MARGIN) for o in origins)
 
+    @property
+    def _narrowest_door(self) -> float:
+        """The narrowest opening the robot drives through [m]: its width and 0.15 m."""
+        return 2 * self.options.robot_radius + 0.15
+
     def _add_passages(self, space: Space, found: list[tuple[str, float, float]]) -> Iterator[Event]:
         """Make passages of ``space`` of openings (wall, offset along it, width), queued to
         explore; one at a passage another space already has there joins the two."""
@@ -1617,7 +1622,7 @@ class Explorer:
                     self.map = self.map.with_passage(replace(known, dest=space.id))
                     yield self._event("passage_found", {"passage": self._passage_dict(known.id)})
                 continue
-            traversable = width >= 2 * self.options.robot_radius + 0.15
+            traversable = width >= self._narrowest_door
             p = place_passage(space, len(self.map.passages), w, offset, width, traversable)
             self.map = self.map.with_passage(p)
             if traversable:
@@ -2290,8 +2295,9 @@ class Explorer:
                     if np.mean(~(seen <= target + CORNER_CLEAR)) < 0.5:  # NaN, inf: deep
                         continue
             out.append(SideOpening(wall, (start + end) / 2, o.width + beam, corner))
-        narrowest = 2 * opts.robot_radius + 0.15
-        cut = _cut_at_corner(s[idx], np.asarray(ranges)[idx], target, beam, cornered, narrowest)
+        cut = _cut_at_corner(
+            s[idx], np.asarray(ranges)[idx], target, beam, cornered, self._narrowest_door
+        )
         if cut is not None and not any(o.end >= cut[0] for o in found):
             first, width = cut
             jamb = positions[idx[np.argmin(np.abs(s[idx] - first))]] - direction * beam / 2
@@ -2339,7 +2345,7 @@ class Explorer:
         if math.isfinite(front) and front < past - self.ring[FRONT].x + DOOR_SEEN_PAST:
             return None  # a wall within a metre past the fitted one: no room beyond
         width = beside + DOOR_JAMB_PAST
-        if not 2 * self.options.robot_radius + 0.15 <= width <= MAX_DOOR_WIDTH:
+        if not self._narrowest_door <= width <= MAX_DOOR_WIDTH:
             return None
         forward = np.array([math.cos(heading), math.sin(heading)])
         to_right = np.array([math.sin(heading), -math.cos(heading)])
@@ -2751,7 +2757,7 @@ class Explorer:
         """Try an opening seen beyond ``space``'s ``wall`` (at ``offset`` along it, ``width``
         wide) as a passage, and explore the space behind it; it joins the map only once the
         robot is through (a guess that fails leaves no door in the map)."""
-        if width < 2 * self.options.robot_radius + 0.15:
+        if width < self._narrowest_door:
             return
         passage = place_passage(space, len(self.map.passages), wall, offset, width, True)
         reached = yield from self._navigate(space.id)
