@@ -1502,21 +1502,20 @@ class Explorer:
 
         # Doors seen beyond a corridor's end (its rectangle stops short of the end wall),
         # not already taken: the last resort, once nothing else is left.
-        taken = found + corners + ahead
-        ends = (
-            ("left", "right")
-            if space.width >= CORRIDOR_ASPECT * space.height
-            else ("top", "bottom")
-            if space.height >= CORRIDOR_ASPECT * space.width
-            else ()
-        )
-        beyond = [
-            w
-            for w in self._way_out(space, openings)
-            if w[2] <= LAST_RESORT_WIDTH
-            and w[0] in ends
-            and not any(t[0] == w[0] and abs(t[1] - w[1]) < (t[2] + w[2]) / 2 + 0.3 for t in taken)
-        ]
+        beyond: list[tuple[str, float, float]] = []
+        long, short = max(space.width, space.height), min(space.width, space.height)
+        if long >= CORRIDOR_ASPECT * short:
+            ends = ("left", "right") if space.width > space.height else ("top", "bottom")
+            taken = found + corners + ahead
+            beyond = [
+                w
+                for w in self._way_out(space, openings)
+                if w[2] <= LAST_RESORT_WIDTH
+                and w[0] in ends
+                and not any(
+                    t[0] == w[0] and abs(t[1] - w[1]) < (t[2] + w[2]) / 2 + 0.3 for t in taken
+                )
+            ]
         if entry is not None:
             entry_xy = entry.xy
             # The wall of this space that faces the parent's wall with the entry on it.
