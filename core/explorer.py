@@ -36,8 +36,12 @@ the door again later (:meth:`Explorer._escape`). A first space left with no way 
 open side, no corridor leaving at a corner, where the exploration would end) takes an opening
 the wall following saw outside its final rectangle for one, through the side it lies beyond
 (:meth:`Explorer._way_out`): the space is no rectangle, and the fit took part of it for the
-whole. In every other space, a door-wide such opening beyond a corridor's end (a door in an
-end wall the rectangle stops short of) is tried last of all, once the corner openings set
+whole. A first space's final rectangle that leaves out the spot the space was first swept
+from (the loop drove on out of a door flush with a corner, along the wall beyond, and the
+refit took the space out there) gives way to the rectangle the loop began with, and the
+opening the loop drove out through is a passage (:meth:`Explorer._exit_opening`). In every
+other space, a door-wide such opening beyond a corridor's end (a door in an end wall the
+rectangle stops short of) is tried last of all, once the corner openings set
 aside have been, where it leads out of every space mapped by then and onto no passage; it
 joins the map only once the robot is through it, and the space behind is not anchored to it
 (it stands on the wall, the door beyond it), nor to a first space's way out. A wall loop
@@ -631,6 +635,8 @@ class Explorer:
             "ways_out": 0,
             # Wall loops brought back into their space after straying out of it.
             "loop_returns": 0,
+            # First spaces kept as the loop began them, their refit having left the start out.
+            "first_space_kept": 0,
             # Corner openings set aside, then taken for passages once nothing else was left.
             "reserve_passages": 0,
             # Openings seen beyond a space's walls, tried once nothing else was left, and
@@ -662,6 +668,8 @@ class Explorer:
         self._tries: dict[int, int] = {}
         self._approached = True
         self._beyond: tuple[FloatArray, FloatArray] | None = None
+        # Where the last wall loop first stood 0.3 m out of the rectangle it began with.
+        self._loop_exit: FloatArray | None = None
         self._trajectory = _Trajectory()
         self._record()
         self._events = self._run()
@@ -1481,9 +1489,20 @@ class Explorer:
         # A space that shares no axes with earlier ones takes its orientation from the wall
         # loop's dense readings, which may turn it further than the sweeps' rectangle allowed.
         span = self._axes_span() if parallel is not None else 8.0
+        looped = space
         openings = yield from self._follow_walls(space, points, space_id, reference, span)
         doors_on = frozenset(o.wall for o in openings if not (o.corner or o.ahead))
         space = self._fit_enclosing(points, space_id, reference, span, doors_on) or space
+        if entry is None and not space.contains(origins[0], margin=0.1):
+            # The first space's refit left out the spot it was first swept from: the loop
+            # drove on out of a door flush with a corner, along the space beyond (lab_b's
+            # start room opens on to a 36 m corridor), and the refit took that. The start
+            # stands in the rectangle the loop began with; the space beyond is a space of
+            # its own, and the doors seen on this one's walls stay on them.
+            self.counters["first_space_kept"] += 1
+            space = looped
+            if self._loop_exit is not None:
+                openings = [*openings, self._exit_opening(space, self._loop_exit)]
         if parallel is not None:
             # Fitted off the shared axes, the whole space is turned by the robot's heading
             # error, which the wall following kept (it corrects against this rectangle).
@@ -2026,7 +2045,8 @@ class Explorer:
         along: a first rectangle much smaller than the space (a corridor whose ends were out
         of range) is not taken for the whole space. A loop that strays out of the refitted
         rectangle (along a wall the fit did not take, or out through an opening) is brought
-        back to the start of its next side and goes on.
+        back to the start of its next side and goes on. Where the loop first stood 0.3 m out
+        of the rectangle it began with is kept (``_loop_exit``; None if it never did).
 
         The refits turn at most ``span_deg`` from ``reference``, as the space's final fit.
 
@@ -2044,6 +2064,7 @@ class Explorer:
             return rect.pose.apply(np.array([su * hu, sv * hv]))
 
         corners = [start_of(space, i) for i in range(4)]
+        start = space  # the rectangle the loop began with
         here = self.estimate.xy
         first = int(np.argmin([np.hypot(*(c - here)) for c in corners]))
         yield from self._go_to(corners[first], space)
@@ -2074,7 +2095,24 @@ class Explorer:
                     if not ok:
                         break
                     self.counters["loop_returns"] += 1
+        self._loop_exit = next((xy for _, xy in track if not start.contains(xy, margin=-0.3)), None)
         return openings
+
+    def _exit_opening(self, space: Space, xy: FloatArray) -> SideOpening:
+        """The opening a wall loop drove out of ``space`` through, at ``xy`` (the first
+        place it stood 0.3 m out): on the wall it crossed, a follow distance in, as wide
+        as two follow distances (the side held that distance from the wall it followed
+        out, which runs on past the corner)."""
+        d = self.options.follow_distance
+        u, v = space.local(np.asarray(xy).reshape(1, 2))[0]
+        if abs(u) - space.width / 2 > abs(v) - space.height / 2:
+            wall = "right" if u > 0 else "left"
+        else:
+            wall = "top" if v > 0 else "bottom"
+        offset, _ = space.along(wall, xy)
+        half = space.wall_length(wall) / 2
+        offset = float(np.clip(offset, -half + d, half - d))
+        return SideOpening(wall, space.wall_point(wall, offset, inset=d), 2 * d, corner=False)
 
     def _followed(self, space: Space, wall: str, track: list[tuple[str, FloatArray]]) -> float:
         """The share of ``wall`` (less a follow distance at each end) driven along at about

@@ -376,14 +376,14 @@ def _explored_and_scored(world: Path, seed: int) -> tuple[Explorer, dict[str, An
 def test_a_first_space_with_no_way_on_is_left_through_an_opening_seen_beyond_it(
     ipa: Path,
 ) -> None:
-    # On lab_a seed 10 the final fit takes a 1.25 × 12.3 m strip beside the start room for
-    # the first space. The two openings the wall loop saw were seen from walls the refit
-    # moved; they lie on the strip's west side (one 0.06 m beyond it), where no wall was
-    # followed. Dropped, they left the run in that one false space. Taken as the ways out,
-    # they lead into the start room, mapped as a space of its own (measured: 2 spaces, 1
-    # true room matched, against 1 and 0). (office_h seed 5, where this was first seen, now
-    # fits its start room whole.)
-    ex, row = _explored_and_scored(ipa / "lab_a_scan.yaml", 10)
+    # On lab_a seed 2 the final fit takes the start room with the strip beside its
+    # partition (7.35 × 9.85 m), and no door of it: the openings the wall loop saw lie
+    # outside that rectangle, seen from walls the refit moved. Taken as the ways out (two),
+    # the one on the east side leads into the room beside (measured: 2 spaces, 2 true
+    # rooms matched). (On seed 10, where this was first seen, the final fit took a
+    # 1.25 × 12.3 m strip beside the start room, and left the start out: that first space
+    # is now kept as its loop began it. office_h seed 5 fits its start room whole.)
+    ex, row = _explored_and_scored(ipa / "lab_a_scan.yaml", 2)
     assert ex.reason == "explored" and ex.counters["ways_out"] >= 1
     first = [p for p in ex.map.passages if p.origin == 0]
     assert any(p.dest is not None for p in first)  # driven through, into a space of its own
@@ -462,17 +462,18 @@ def test_the_legs_of_office_b_s_ring_corridor_are_pieces_not_false_rooms(ipa: Pa
 
 
 def test_the_passages_given_up_are_counted_by_why(ipa: Path) -> None:
-    # On lab_b seed 1 the robot loses its way back to some spaces (their doors are dropped
-    # unreached) and fails at a door it did get to.
-    payload = run_one(str(ipa / "lab_b_scan.yaml"), 1)
+    # On office_d seed 0 the robot loses its way back to some spaces (their doors are
+    # dropped unreached) and fails at doors it did get to.
+    payload = run_one(str(ipa / "office_d.yaml"), 0)
     row = payload["row"]
     assert row["status"] == "ok" and row["finished"], row["error"]
     unreached, failed = row["passages_unreached"], row["passages_failed"]
-    assert unreached >= 3 and failed >= 1  # 9 and 1 measured
+    assert unreached >= 2 and failed >= 2  # 4 and 5 measured
     # A finished run leaves no passage in its queue: every one still leading nowhere was
-    # given up, for one reason or the other.
+    # given up, for one reason or the other. One given up may still be joined later to the
+    # space behind it, entered another way (here one: passage 6, into space 20).
     open_ = [p for p in payload["map"]["passages"] if p["to"] is None]
-    assert unreached + failed == len(open_)
+    assert 0 <= unreached + failed - len(open_) <= 1
 
 
 def test_furniture_floor_takes_its_truth_from_the_plain_floor(ipa: Path) -> None:

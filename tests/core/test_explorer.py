@@ -836,6 +836,64 @@ def test_an_opening_seen_beyond_a_first_space_with_no_way_on_is_a_way_out() -> N
     assert space.wall_point(wall2, offset2) == pytest.approx(np.array([-1.0, 5.7]))
 
 
+def test_the_opening_a_wall_loop_drove_out_through_is_placed_on_the_wall_it_crossed() -> None:
+    # An 8 × 5 m rectangle; the loop, following the top wall west at the follow distance,
+    # first stood 0.3 m out beyond the left wall. The opening is on the left wall, held a
+    # follow distance off the corner, two follow distances wide.
+    ex = Explorer.from_plan(builtin_plan("empty_room"))
+    d = ex.options.follow_distance
+    space = Space(id=0, x=0.0, y=0.0, theta=0.0, width=8.0, height=5.0)
+    opening = ex._exit_opening(space, np.array([-4.3, 2.5 - d + 0.2]))
+    assert opening.wall == "left" and not opening.corner and not opening.ahead
+    assert opening.width == pytest.approx(2 * d)
+    assert opening.xy == pytest.approx(np.array([-4.0 + d, 2.5 - d]))
+    below = ex._exit_opening(space, np.array([1.0, -2.9]))
+    assert below.wall == "bottom" and below.xy == pytest.approx(np.array([1.0, -2.5 + d]))
+
+
+def test_a_first_space_whose_refit_left_the_start_out_keeps_the_rectangle_the_loop_began() -> None:
+    # An 8 × 5 m start room whose left wall has a 1.2 m door flush with its top corner,
+    # onto a 15 m corridor whose walls run on from the room's top wall, and a 0.9 m door
+    # lower down (to a room beside the corridor), which weakens the left wall's votes.
+    # Following the top wall, the loop drives on through the corner door and along the
+    # corridor; its refit then took the corridor and the top of the room (a 23 × 1.3 m
+    # strip) for the first space, leaving the start out, on each of seeds 0-3, and the run
+    # ended there (1 of 3 rooms). Kept as the loop began it, the start room is mapped, and
+    # the corridor behind the opening the loop drove out through. Measured, seeds 0-3: both
+    # matched on seeds 0, 1 and 3 (the room below, behind the door the loop never drove
+    # past, is not found); on seed 2 the rectangle the loop began with was 3.65 m of the
+    # room's 8.
+    plan = FloorPlan.from_dict(
+        {
+            "format": "roomgraph.floorplan/1",
+            "name": "a start room opening at its corner onto a corridor",
+            "rooms": [
+                {"id": "a", "x": 4.0, "y": 2.5, "width": 8.0, "height": 5.0, "theta": 0.0},
+                {"id": "c", "x": -2.05, "y": 1.5, "width": 4.0, "height": 3.0, "theta": 0.0},
+                {"id": "b", "x": -7.55, "y": 4.4, "width": 15.0, "height": 1.3, "theta": 0.0},
+            ],
+            "doors": [
+                {"id": "ab", "between": ["a", "b"], "x": -0.025, "y": 4.35, "width": 1.2},
+                {"id": "ac", "between": ["a", "c"], "x": -0.025, "y": 1.5, "width": 0.9},
+            ],
+            "obstacles": [],
+            "start": {"x": 5.0, "y": 2.5, "theta": 0.0},
+        }
+    )
+    mapped = 0
+    for seed in range(4):
+        explorer = Explorer.from_plan(plan, ExploreOptions(seed=seed))
+        explorer.run()
+        assert explorer.counters["first_space_kept"] == 1, seed
+        score = score_map(explorer.map_dict(), Truth.from_plan(plan))
+        if score.room_recall >= 2 / 3 and score.room_precision == 1.0:
+            mapped += 1
+            first = explorer.map.spaces[0]
+            assert first.width == pytest.approx(8.0, abs=0.25), seed
+            assert first.height == pytest.approx(5.0, abs=0.25), seed
+    assert mapped >= 3
+
+
 def test_a_room_with_no_door_but_a_corridor_leaving_at_its_corner_is_left_through_it() -> None:
     # A 5 m room whose top wall is open over its first 3.5 m, onto a corridor running past
     # it. Followed into the corner, the opening has no wall beyond it on that side: wider
