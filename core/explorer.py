@@ -5,57 +5,61 @@ then a loop along the walls that finds the passages and corrects its pose), goes
 unexplored passage, explores the space behind it, and so on, breadth first, until no passage
 is left. :class:`Explorer` runs this one :class:`~core.events.Event` at a time.
 
-The pose is corrected (when pose correction is on) against the rectangle of the space the robot
-is in: the heading from the drift of a side range along a wall (wall following, and any straight
-leg beside a wall), the position by proportion from one ring firing (a fix that would jump more
-than :data:`MAX_POSITION_FIX` is refused), the heading, the position along a wall and the
-distance from it at a mapped door found again with the side sonar (however far the pose is off
-across that wall, up to :data:`MAX_DOOR_WALL_FIX`), after every try at a door failed the heading
-and the position from a sweep (:meth:`Explorer._relocalise`). With anchors (pose correction on
-or off), every space shares the first one's axes, as the paper's floors do: the heading is
-corrected by how far a new space's first rectangle, fitted from one spot, is turned off them,
-and a space's final rectangle is turned onto them, and the robot's pose with it (left a degree
-or two off, the doors placed along a long wall were off by tenths of a metre, and so was every
-room behind them). With pose correction, the odometry's distance scale is learned from the
-position fixes (:meth:`Explorer._learn_scale`) and every later distance scaled by it. A space's
-final rectangle has no side the sonar saw through, nor one with a wall close behind it
-(furniture standing before a wall: :meth:`Explorer._fit_enclosing`). With anchors, a new space
-is placed so that the door it was entered by has one place from both sides; from inside, that
-place is the mean of where the wall following saw the door's opening and where the first
-rectangle, fitted a step past the door, put it (:func:`_carried_offset`). Passages are the
-openings the side sonar sees in the wall followed, and doors flush with a corner, which it does
-not: one the side runs into, seen through by the front sonar (:meth:`Explorer._door_ahead`; a
-side driven along no wall, across an open end the fit closed, backs out of that door's mouth),
-and one the corner the side stops at cuts short (:func:`_cut_at_corner`). An opening wider
-than a door that runs on into a corner (a corridor leaving there, or a wall out of sight) is
-a passage only in a space with no other way on; elsewhere it is set aside, and tried once
-every passage has been, where it leads out of every space mapped by then. A try at a door that
-reached none of its approaches (the robot wedged against something it believes far off) is not
-the door's fault: the robot drives out the way a sweep reads farthest, fixes its pose, and tries
-the door again later (:meth:`Explorer._escape`). A first space left with no way on (no door, no
-open side, no corridor leaving at a corner, where the exploration would end) takes an opening
-the wall following saw outside its final rectangle for one, through the side it lies beyond
-(:meth:`Explorer._way_out`): the space is no rectangle, and the fit took part of it for the
-whole. A first space's final rectangle that leaves out the spot the space was first swept
-from (the loop drove on out of a door flush with a corner, along the wall beyond, and the
-refit took the space out there) gives way to the rectangle the loop began with, and the
-opening the loop drove out through is a passage (:meth:`Explorer._exit_opening`). In every
-other space, a door-wide such opening beyond a corridor's end (a door in an end wall the
-rectangle stops short of) is tried last of all, once the corner openings set
-aside have been, where it leads out of every space mapped by then and onto no passage; it
-joins the map only once the robot is through it, and the space behind is not anchored to it
-(it stands on the wall, the door beyond it), nor to a first space's way out. A wall loop
-that strays out of its space's refitted rectangle comes back to the start of its next side and
-goes on, until every wall has been driven along. Once nothing is left to explore, the map is
-relaxed (:func:`core.mapper.relax`: rooms side by side share a wall, whatever chains of doors
-placed them) and the robot moved with the space it is in. The first
-space is explored before the distance scale is learned: where it is longer than the sonar
-reaches, its length may be the wheels' reading, and it is rescaled by the learned scale if the
-map then agrees with itself better (:meth:`Explorer._rescaled_root`). A sweep's run of readings
-at one depth is taken for a wall seen square on only if the beams along that wall's normal do
-not see through it: a door jamb's edge echoes at one depth too (:meth:`Explorer._sweep_shift`).
-The first sweep, at the start, reads the range to the edges of the first space's doors as well:
-a start facing a door sees no wall there, only the jambs (:meth:`Explorer._register_start`).
+The pose is corrected (when pose correction is on) against the rectangle of the space the
+robot is in: the heading from the drift of a side range along a wall (wall following, and
+any straight leg beside a wall), the position by proportion from one ring firing (a fix that
+would jump more than :data:`MAX_POSITION_FIX` is refused), the heading, the position along a
+wall and the distance from it at a mapped door found again with the side sonar (however far
+the pose is off across that wall, up to :data:`MAX_DOOR_WALL_FIX`), after every try at a
+door failed the heading and the position from a sweep (:meth:`Explorer._relocalise`). With
+anchors (pose correction on or off), every space shares the first one's axes, as the paper's
+floors do: the heading is corrected by how far a new space's first rectangle, fitted from
+one spot, is turned off them, and a space's final rectangle is turned onto them, and the
+robot's pose with it (left a degree or two off, the doors placed along a long wall were off
+by tenths of a metre, and so was every room behind them). With pose correction, the
+odometry's distance scale is learned from the position fixes (:meth:`Explorer._learn_scale`)
+and every later distance scaled by it. A space's final rectangle has no side the sonar saw
+through, nor one with a wall close behind it (furniture standing before a wall:
+:meth:`Explorer._fit_enclosing`). With anchors, a new space is placed so that the door it
+was entered by has one place from both sides; from inside, that place is the mean of where
+the wall following saw the door's opening and where the first rectangle, fitted a step past
+the door, put it (:func:`_carried_offset`). Passages are the openings the side sonar sees in
+the wall followed, and doors flush with a corner, which it does not: one the side runs into,
+seen through by the front sonar (:meth:`Explorer._door_ahead`; a side driven along no wall,
+across an open end the fit closed, backs out of that door's mouth), and one the corner the
+side stops at cuts short (:func:`_cut_at_corner`). An opening wider than a door that runs on
+into a corner (a corridor leaving there, or a wall out of sight) is a passage only in a
+space with no other way on; elsewhere it is set aside, and tried once every passage has
+been, where it leads out of every space mapped by then. A try at a door that reached none of
+its approaches (the robot wedged against something it believes far off) is not the door's
+fault: the robot drives out the way a sweep reads farthest, fixes its pose, and tries the
+door again later (:meth:`Explorer._escape`). A first space left with no way on (no door, no
+open side, no corridor leaving at a corner, where the exploration would end) takes an
+opening the wall following saw outside its final rectangle for one, through the side it lies
+beyond (:meth:`Explorer._way_out`): the space is no rectangle, and the fit took part of it
+for the whole. In every other space, a door-wide such opening beyond a corridor's end (a
+door in an end wall the rectangle stops short of) is tried last of all, once the corner
+openings set aside have been, where it leads out of every space mapped by then and onto no
+passage; it joins the map only once the robot is through it, and the space behind is not
+anchored to it (it stands on the wall, the door beyond it), nor to a first space's way out.
+A first space's final rectangle that leaves out the spot the space was first swept from (the
+loop drove on out of a door flush with a corner, along the wall beyond, and the refit took
+the space out there) gives way to the rectangle the loop began with, and the opening the
+loop drove out through is a passage (:meth:`Explorer._exit_opening`). A run about to end in
+its first space, every way out of it given up, drives that space's walls once more from a
+pose a sweep fixed, and tries the doors given up again from the pose the loop fixed
+(:meth:`Explorer._loop_again`). A wall loop that strays out of its space's refitted
+rectangle comes back to the start of its next side and goes on, until every wall has been
+driven along. Once nothing is left to explore, the map is relaxed
+(:func:`core.mapper.relax`: rooms side by side share a wall, whatever chains of doors placed
+them) and the robot moved with the space it is in. The first space is explored before the
+distance scale is learned: where it is longer than the sonar reaches, its length may be the
+wheels' reading, and it is rescaled by the learned scale if the map then agrees with itself
+better (:meth:`Explorer._rescaled_root`). A sweep's run of readings at one depth is taken
+for a wall seen square on only if the beams along that wall's normal do not see through it:
+a door jamb's edge echoes at one depth too (:meth:`Explorer._sweep_shift`). The first sweep,
+at the start, reads the range to the edges of the first space's doors as well: a start
+facing a door sees no wall there, only the jambs (:meth:`Explorer._register_start`).
 
 What the robot knows and what the simulator knows are kept apart: the mapper sees only
 odometry and sonar ranges; the true pose (``world``) is used to simulate them, to keep the
@@ -637,6 +641,8 @@ class Explorer:
             "loop_returns": 0,
             # First spaces kept as the loop began them, their refit having left the start out.
             "first_space_kept": 0,
+            # Runs that would have ended in their first space, its walls driven once more.
+            "second_loops": 0,
             # Corner openings set aside, then taken for passages once nothing else was left.
             "reserve_passages": 0,
             # Openings seen beyond a space's walls, tried once nothing else was left, and
@@ -666,6 +672,8 @@ class Explorer:
         # anchored to them (the opening is not where the passage is).
         self._off_wall: set[int] = set()
         self._tries: dict[int, int] = {}
+        # Passages given up, and the counter each was counted in.
+        self._given_up: dict[int, str] = {}
         self._approached = True
         self._beyond: tuple[FloatArray, FloatArray] | None = None
         # Where the last wall loop first stood 0.3 m out of the rectangle it began with.
@@ -2814,6 +2822,62 @@ class Explorer:
     def _run(self) -> Iterator[Event]:
         yield self._pose_event()
         yield from self._explore_space(entry=None)
+        yield from self._explore_queue()
+        if len(self.map.spaces) == 1 and self._given_up:
+            # Every way out of the first space given up: a run that would end in the space
+            # it started in drives that space's walls once more, for a door it missed.
+            found = yield from self._loop_again(self.map.spaces[0])
+            if found:
+                yield from self._explore_queue()
+        if self.options.anchors:
+            yield from self._relax()
+        self.phase = "done"
+        yield self._event(
+            "done",
+            {
+                "reason": "explored",
+                "rooms": len(self.map.spaces),
+                "passages": len(self.map.passages),
+            },
+        )
+        self.reason = "explored"
+
+    def _loop_again(self, space: Space) -> Generator[Event, None, bool]:
+        """Drive the walls of ``space`` (the first space, every way out of it given up)
+        once more, the pose first fixed by a sweep, make passages of the openings seen on
+        them where it has none, and queue those given up again, to be tried from the pose
+        the loop fixed.
+
+        Returns (as the generator's value) whether any passage was queued."""
+        self.counters["second_loops"] += 1
+        yield self._phase("follow_walls")
+        if self.options.pose_correction:
+            yield from self._relocalise(space)
+        points: list[FloatArray] = []
+        span = self._axes_span()
+        openings = yield from self._follow_walls(space, points, space.id, space.theta, span)
+        found = self._on_walls(space, [o for o in openings if not (o.corner or o.ahead)])
+        had = [p for p in self.map.passages if p.origin == space.id]
+        new = [
+            (w, offset, width)
+            for w, offset, width in found
+            if not any(p.wall == w and abs(p.offset - offset) < 0.6 for p in had)
+        ]
+        queued = len(self._queue)
+        yield from self._add_passages(space, new)
+        for p in had:
+            if p.dest is None and p.width >= self._narrowest_door:
+                key = self._given_up.pop(p.id, None)
+                if key is not None:
+                    self.counters[key] -= 1  # given up again if it fails again
+                self.map = self.map.with_passage(replace(p, traversable=True))
+                self._tries.pop(p.id, None)
+                self._queue.append(p.id)
+                yield self._event("passage_found", {"passage": self._passage_dict(p.id)})
+        return len(self._queue) > queued
+
+    def _explore_queue(self) -> Iterator[Event]:
+        """Try the passages queued, then the openings set aside, until none is left."""
         while self._queue or self._reserve or self._last_resort:
             if not self._queue:
                 # Every passage tried: the corner openings set aside, then the openings seen
@@ -2858,20 +2922,10 @@ class Explorer:
                     continue
             if not ok:
                 near = reached and self._approached
-                self.counters["passages_failed" if near else "passages_unreached"] += 1
+                key = "passages_failed" if near else "passages_unreached"
+                self.counters[key] += 1
+                self._given_up[passage.id] = key
                 self.map = self.map.with_passage(replace(passage, traversable=False))
                 yield self._event("passage_found", {"passage": self._passage_dict(passage.id)})
                 continue
             yield from self._explore_space(entry=passage)
-        if self.options.anchors:
-            yield from self._relax()
-        self.phase = "done"
-        yield self._event(
-            "done",
-            {
-                "reason": "explored",
-                "rooms": len(self.map.spaces),
-                "passages": len(self.map.passages),
-            },
-        )
-        self.reason = "explored"

@@ -391,6 +391,22 @@ def test_a_first_space_with_no_way_on_is_left_through_an_opening_seen_beyond_it(
     assert row["rooms_matched"] >= 1
 
 
+def test_a_run_about_to_end_in_its_first_space_drives_its_walls_again_and_retries(
+    ipa: Path,
+) -> None:
+    # On lab_a seed 12 the start room's one door, flush with its north-east corner, was
+    # tried from a pose off along the wall and given up, and the run ended in the start
+    # room (1 true room matched of 45). Now the room's walls are driven once more, from a
+    # pose a sweep fixed, and the door given up is tried again from the pose the loop
+    # fixed: it is driven through (measured: 23 spaces, 15 true rooms matched).
+    ex, row = _explored_and_scored(ipa / "lab_a_scan.yaml", 12)
+    assert ex.reason == "explored" and ex.counters["second_loops"] == 1
+    door = next(p for p in ex.map.passages if p.origin == 0)
+    assert door.wall == "top" and door.dest is not None
+    assert len(ex.map.spaces) >= 10
+    assert row["rooms_matched"] >= 10
+
+
 def test_a_wall_loop_that_strays_out_of_its_space_comes_back_for_the_walls_left(
     ipa: Path,
 ) -> None:
