@@ -676,8 +676,6 @@ class Explorer:
         self._given_up: dict[int, str] = {}
         self._approached = True
         self._beyond: tuple[FloatArray, FloatArray] | None = None
-        # Where the last wall loop first stood 0.3 m out of the rectangle it began with.
-        self._loop_exit: FloatArray | None = None
         self._trajectory = _Trajectory()
         self._record()
         self._events = self._run()
@@ -1498,7 +1496,7 @@ class Explorer:
         # loop's dense readings, which may turn it further than the sweeps' rectangle allowed.
         span = self._axes_span() if parallel is not None else 8.0
         looped = space
-        openings = yield from self._follow_walls(space, points, space_id, reference, span)
+        openings, exit_xy = yield from self._follow_walls(space, points, space_id, reference, span)
         doors_on = frozenset(o.wall for o in openings if not (o.corner or o.ahead))
         space = self._fit_enclosing(points, space_id, reference, span, doors_on) or space
         if entry is None and not space.contains(origins[0], margin=0.1):
@@ -1509,8 +1507,8 @@ class Explorer:
             # its own, and the doors seen on this one's walls stay on them.
             self.counters["first_space_kept"] += 1
             space = looped
-            if self._loop_exit is not None:
-                openings = [*openings, self._exit_opening(space, self._loop_exit)]
+            if exit_xy is not None:
+                openings = [*openings, self._exit_opening(space, exit_xy)]
         if parallel is not None:
             # Fitted off the shared axes, the whole space is turned by the robot's heading
             # error, which the wall following kept (it corrects against this rectangle).
@@ -2041,7 +2039,7 @@ class Explorer:
         space_id: int,
         reference: float,
         span_deg: float = 3.0,
-    ) -> Generator[Event, None, list[SideOpening]]:
+    ) -> Generator[Event, None, tuple[list[SideOpening], FloatArray | None]]:
         """Drive around ``space`` with the wall on the right; collect openings.
 
         A wall follower, not a path through the fitted rectangle: each side is driven until
@@ -2053,12 +2051,12 @@ class Explorer:
         along: a first rectangle much smaller than the space (a corridor whose ends were out
         of range) is not taken for the whole space. A loop that strays out of the refitted
         rectangle (along a wall the fit did not take, or out through an opening) is brought
-        back to the start of its next side and goes on. Where the loop first stood 0.3 m out
-        of the rectangle it began with is kept (``_loop_exit``; None if it never did).
+        back to the start of its next side and goes on.
 
         The refits turn at most ``span_deg`` from ``reference``, as the space's final fit.
 
-        Returns (as the generator's value) every opening seen.
+        Returns (as the generator's value) every opening seen, and where the loop first
+        stood 0.3 m out of the rectangle it began with (None if it never did).
         """
         d = self.options.follow_distance
         openings: list[SideOpening] = []
@@ -2103,8 +2101,8 @@ class Explorer:
                     if not ok:
                         break
                     self.counters["loop_returns"] += 1
-        self._loop_exit = next((xy for _, xy in track if not start.contains(xy, margin=-0.3)), None)
-        return openings
+        exit_xy = next((xy for _, xy in track if not start.contains(xy, margin=-0.3)), None)
+        return openings, exit_xy
 
     def _exit_opening(self, space: Space, xy: FloatArray) -> SideOpening:
         """The opening a wall loop drove out of ``space`` through, at ``xy`` (the first
@@ -2855,7 +2853,7 @@ class Explorer:
             yield from self._relocalise(space)
         points: list[FloatArray] = []
         span = self._axes_span()
-        openings = yield from self._follow_walls(space, points, space.id, space.theta, span)
+        openings, _ = yield from self._follow_walls(space, points, space.id, space.theta, span)
         found = self._on_walls(space, [o for o in openings if not (o.corner or o.ahead)])
         had = [p for p in self.map.passages if p.origin == space.id]
         new = [
