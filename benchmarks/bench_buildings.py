@@ -207,9 +207,28 @@ def main() -> int:
         metavar="K",
         help="scale on every odometry error, for an ablation (0: perfect wheels; default 1)",
     )
+    parser.add_argument(
+        "--no-pose-correction", action="store_true", help="odometry only, for an ablation"
+    )
+    parser.add_argument(
+        "--no-anchors", action="store_true", help="spaces placed by odometry, for an ablation"
+    )
+    parser.add_argument(
+        "--open-ends",
+        action="store_true",
+        help="take the stretches of a space's walls its sonar looked through for ways on",
+    )
     parser.add_argument("--first-seed", type=int, default=0, metavar="S", help="seeds S…S+N-1 (0)")
     args = parser.parse_args()
-    settings = {} if args.odometry_noise is None else {"odometry_noise": args.odometry_noise}
+    settings: dict[str, float | bool] = {}
+    if args.odometry_noise is not None:
+        settings["odometry_noise"] = args.odometry_noise
+    if args.no_pose_correction:
+        settings["pose_correction"] = False
+    if args.no_anchors:
+        settings["anchors"] = False
+    if args.open_ends:
+        settings["open_ends"] = True
     if not IPA.is_dir():
         print(f"no ipa data at {IPA}: the benchmark needs ../shared/data", file=sys.stderr)
         return 1

@@ -50,7 +50,12 @@ its first space, every way out of it given up, drives that space's walls once mo
 pose a sweep fixed, and tries the doors given up again from the pose the loop fixed
 (:meth:`Explorer._loop_again`). A wall loop that strays out of its space's refitted
 rectangle comes back to the start of its next side and goes on, until every wall has been
-driven along. Once nothing is left to explore, the map is relaxed
+driven along. With open ends (:attr:`ExploreOptions.open_ends`), a stretch of a space's final
+rectangle that the beams fired in it looked through and nowhere echoed at
+(:func:`core.frontiers.open_stretches`: the rest of a corridor or hall, out of the sonars'
+reach, that the fit closed across) is a way on too, tried after the corner openings set
+aside; the space beyond is not anchored to it (no door is there). Once nothing is left to
+explore, the map is relaxed
 (:func:`core.mapper.relax`: rooms side by side share a wall, whatever chains of doors placed
 them) and the robot moved with the space it is in. The first space is explored before the
 distance scale is learned: where it is longer than the sonar reaches, its length may be the
@@ -89,6 +94,7 @@ from core.correction import heading_error_from_residuals, jamb_echoes, position_
 from core.doors import find_openings
 from core.events import Event, EventKind
 from core.floorplan import FloorPlan
+from core.frontiers import Rays, open_stretches
 from core.geometry import Pose2, wrap_angle
 from core.hough import FlatAccumulatorError, HoughGrid, fit_rectangle
 from core.mapper import (
@@ -302,6 +308,12 @@ class ExploreOptions:
         on the first space's axes (the heading turned with it).
     pose_correction : bool
         Recompute the pose against the walls of the current space.
+    open_ends : bool
+        Take the stretches of a space's walls that its beams looked through for ways on,
+        tried once every passage has been (:func:`~core.frontiers.open_stretches`): the
+        rest of a corridor or hall the fit closed across. Off by default: with the default
+        odometry errors the robot is often lost by then, and maps the rest out of place
+        (``benchmarks/README.md``).
     sonar_noise : float
         Range noise as a fraction of the range.
     multipath : float
@@ -327,6 +339,7 @@ class ExploreOptions:
     seed: int = 0
     anchors: bool = True
     pose_correction: bool = True
+    open_ends: bool = False
     sonar_noise: float = 0.01
     multipath: float = 0.3
     odometry_noise: float = 1.0
@@ -341,7 +354,7 @@ class ExploreOptions:
     max_range: float = 5.0
 
     def __post_init__(self) -> None:
-        for name in ("anchors", "pose_correction"):
+        for name in ("anchors", "pose_correction", "open_ends"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -648,10 +661,15 @@ class Explorer:
             # Openings seen beyond a space's walls, tried once nothing else was left, and
             # driven through.
             "last_resort_passages": 0,
+            # Stretches of a space's walls its beams looked through, taken for passages.
+            "open_stretches": 0,
         }
         self._frame = Pose2.identity()  # the first space's frame in the mapper's frame
         self._from_mapper = self._frame.inverse()  # mapper frame -> map frame
         self._fired_points: FloatArray = np.zeros((0, 2))
+        # The beams fired since the space being explored was entered (None between spaces):
+        # (transducer positions, axis directions, ranges), seen from the estimate.
+        self._rays: list[tuple[FloatArray, FloatArray, FloatArray]] | None = None
         # The start in the mapper's frame: identity, until the first sweep (taken there) is
         # registered against the first space's final rectangle.
         self._start = Pose2.identity()
@@ -666,7 +684,9 @@ class Explorer:
         # Corner openings of spaces that had another way on: (space id, wall, offset along
         # it, width), tried once every passage has been.
         self._reserve: deque[tuple[int, str, float, float]] = deque()
-        # Openings seen beyond the walls of a space (the same tuples), tried after those.
+        # Stretches of a space's walls its beams looked through (the same tuples), tried
+        # after those, and openings seen beyond the walls of a space, tried last.
+        self._open_ends: deque[tuple[int, str, float, float]] = deque()
         self._last_resort: deque[tuple[int, str, float, float]] = deque()
         # Passages put on a wall for an opening seen beyond it: the space behind is not
         # anchored to them (the opening is not where the passage is).
@@ -879,6 +899,8 @@ class Explorer:
         hit = np.isfinite(ranges)
         est_points = self._beam_points(sonars, ranges)
         self._fired_points = est_points  # the last firing's points (mapper frame, inf kept)
+        if self._rays is not None:
+            self._rays.append(self._beam_origins(sonars) + (ranges,))
         frame, estimate, space = self._from_mapper, self.estimate, self.current
 
         def payload() -> dict[str, Any]:
@@ -894,16 +916,20 @@ class Explorer:
 
         return ranges, self._event("readings", payload)
 
-    def _beam_points(self, sonars: tuple[SonarSpec, ...], ranges: FloatArray) -> FloatArray:
-        """Every reading as a point on its beam axis, seen from the estimate (inf rows kept)."""
+    def _beam_origins(self, sonars: tuple[SonarSpec, ...]) -> tuple[FloatArray, FloatArray]:
+        """Where each of ``sonars`` stands and where its axis points, seen from the
+        estimate: (N, 2) positions [m] and (N,) directions [rad] in the mapper's frame."""
         mx, my, yaw = _mounts(sonars)
         est = self.estimate
         c, s = math.cos(est.theta), math.sin(est.theta)
-        ox = est.x + c * mx - s * my
-        oy = est.y + s * mx + c * my
-        a = est.theta + yaw
+        origins = np.stack([est.x + c * mx - s * my, est.y + s * mx + c * my], axis=1)
+        return origins, est.theta + yaw
+
+    def _beam_points(self, sonars: tuple[SonarSpec, ...], ranges: FloatArray) -> FloatArray:
+        """Every reading as a point on its beam axis, seen from the estimate (inf rows kept)."""
+        origins, a = self._beam_origins(sonars)
         r = np.where(np.isfinite(ranges), ranges, np.nan)
-        return np.stack([ox + r * np.cos(a), oy + r * np.sin(a)], axis=1)
+        return np.stack([origins[:, 0] + r * np.cos(a), origins[:, 1] + r * np.sin(a)], axis=1)
 
     def _beam_dirs(
         self, sonars: tuple[SonarSpec, ...], ranges: FloatArray
@@ -1432,6 +1458,7 @@ class Explorer:
         scans: list[FloatArray] = []
         origins = [self.estimate.xy]  # where the sweeps of ``points`` were taken
         self._beyond = None
+        self._rays = [] if self.options.open_ends else None
         if entry is not None:
             parent = self.map.space(entry.origin)
             self._beyond = (entry.xy, parent.normal(entry.wall))
@@ -1509,10 +1536,15 @@ class Explorer:
             space = looped
             if exit_xy is not None:
                 openings = [*openings, self._exit_opening(space, exit_xy)]
+        looked = self._looked_through(space, openings, entry)
         if parallel is not None:
             # Fitted off the shared axes, the whole space is turned by the robot's heading
             # error, which the wall following kept (it corrects against this rectangle).
-            space, openings = yield from self._turn_to_axes(space, parallel, openings)
+            space, turned = yield from self._turn_to_axes(space, parallel, openings + looked)
+            openings, looked = turned[: len(openings)], turned[len(openings) :]
+        # The rest of the space beyond a stretch its beams looked through: a way on, but no
+        # door to anchor the space beyond to.
+        open_ends = self._on_walls(space, looked)
 
         # Openings become passages, placed on the refitted rectangle, on the wall that was
         # being followed when the side sonar saw them.
@@ -1618,11 +1650,44 @@ class Explorer:
             self.counters["ways_out"] += len(found)
             first_new = len(self.map.passages)
             yield from self._add_passages(space, found)
+            ways = len(self.map.passages)
+            yield from self._add_passages(space, open_ends)
+            self.counters["open_stretches"] += len(self.map.passages) - ways
             self._off_wall.update(range(first_new, len(self.map.passages)))
             return None
         self._last_resort.extend((space_id, w, offset, width) for w, offset, width in beyond)
+        self._open_ends.extend((space_id, w, offset, width) for w, offset, width in open_ends)
         yield from self._add_passages(space, found)
         return None
+
+    def _looked_through(
+        self, space: Space, openings: list[SideOpening], entry: Passage | None
+    ) -> list[SideOpening]:
+        """Openings for the stretches of ``space``'s walls that the beams fired in it looked
+        through (:func:`~core.frontiers.open_stretches`): the rest of a space the fit
+        closed across, out of the sonars' reach. Not where an opening was seen already,
+        nor at the entry, nor where the space beyond is mapped."""
+        rays, self._rays = self._rays or [], None
+        if not rays:
+            return []
+        beams = Rays(
+            np.concatenate([r[0] for r in rays]),
+            np.concatenate([r[1] for r in rays]),
+            np.concatenate([r[2] for r in rays]),
+        )
+        d = self.options.follow_distance
+        seen = self._on_walls(space, [o for o in openings if not o.ahead])
+        out: list[SideOpening] = []
+        for wall, offset, width in open_stretches(space, beams, self.options.max_range):
+            xy = space.wall_point(wall, offset)
+            if entry is not None and float(np.hypot(*(xy - entry.xy))) < width / 2 + 1.0:
+                continue
+            if any(w == wall and abs(o - offset) < (width + ow) / 2 for w, o, ow in seen):
+                continue
+            if self.map.space_at(xy + space.normal(wall) * 0.5) is not None:
+                continue
+            out.append(SideOpening(wall, space.wall_point(wall, offset, inset=d), width, False))
+        return out
 
     @staticmethod
     def _holds(space: Space, origins: list[FloatArray]) -> bool:
@@ -2876,21 +2941,26 @@ class Explorer:
 
     def _explore_queue(self) -> Iterator[Event]:
         """Try the passages queued, then the openings set aside, until none is left."""
-        while self._queue or self._reserve or self._last_resort:
+        while self._queue or self._reserve or self._open_ends or self._last_resort:
             if not self._queue:
-                # Every passage tried: the corner openings set aside, then the openings seen
-                # beyond a space's walls, where they lead out of the space (not into one
-                # mapped since, nor, for the latter, onto a passage already there).
-                pool = self._reserve or self._last_resort
+                # Every passage tried: the corner openings set aside, then the open ends,
+                # then the openings seen beyond a space's walls, where they lead out of the
+                # space (not into one mapped since, nor, for the last, onto a passage
+                # already there).
+                pool = self._reserve or self._open_ends or self._last_resort
                 space_id, w, offset, width = pool.popleft()
                 space = self.map.space(space_id)
                 xy = space.wall_point(w, offset)
                 if self._space_beyond(space, w, xy) is not None:
                     continue
-                if pool is self._reserve:
+                if pool is not self._last_resort:
                     before = len(self.map.passages)
                     yield from self._add_passages(space, [(w, offset, width)])
-                    self.counters["reserve_passages"] += len(self.map.passages) - before
+                    new = range(before, len(self.map.passages))
+                    if pool is self._open_ends:
+                        self._off_wall.update(new)  # no door there to anchor to
+                    key = "open_stretches" if pool is self._open_ends else "reserve_passages"
+                    self.counters[key] += len(new)
                 elif self.map.passage_near(xy, 0.6) is None:
                     yield from self._try_opening(space, w, offset, width)
                 continue

@@ -137,7 +137,10 @@ def _explore(args: argparse.Namespace) -> int:
     loaded = load_world(args.world)
     try:
         options = ExploreOptions(
-            seed=args.seed, anchors=not args.no_anchors, pose_correction=not args.no_pose_correction
+            seed=args.seed,
+            anchors=not args.no_anchors,
+            pose_correction=not args.no_pose_correction,
+            open_ends=args.open_ends,
         )
         explorer = loaded.explorer(options)
     except ValueError as exc:
@@ -288,6 +291,11 @@ def build_parser() -> argparse.ArgumentParser:
     explore.add_argument("--seed", type=int, default=0, help="random seed (0)")
     explore.add_argument("--no-anchors", action="store_true", help="place spaces by odometry")
     explore.add_argument("--no-pose-correction", action="store_true", help="odometry only")
+    explore.add_argument(
+        "--open-ends",
+        action="store_true",
+        help="take the stretches of a space's walls its sonar looked through for ways on",
+    )
     explore.add_argument("--out", help="write the map here instead of stdout")
     explore.set_defaults(run=_explore)
 

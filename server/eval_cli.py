@@ -4,7 +4,7 @@
 
     roomgraph eval WORLD... [--seeds N] [--first-seed S] [--workers K] [--cluster ADDRESS]
                    [--out DIR] [--max-events E] [--odometry-noise K] [--sonar-noise F]
-                   [--no-pose-correction] [--no-anchors]
+                   [--no-pose-correction] [--no-anchors] [--open-ends]
 
 WORLD is a built-in plan's name, a floor-plan JSON or a ``map_server`` YAML. The runs go to a
 local process pool of K workers (default: one per CPU), or with ``--cluster`` to a Dask
@@ -15,11 +15,12 @@ stderr is a terminal, otherwise one line per finished run; then one summary line
 that is neither a file nor a built-in plan is refused before anything runs (status 2); a
 file that does not load is an error row in the report, not a failure of the command.
 
-The runs use seeds S … S+N−1 (S default 0). The last four options change how every run
+The runs use seeds S … S+N−1 (S default 0). The last five options change how every run
 explores, for an ablation: ``--odometry-noise 0`` gives perfect wheels, ``2`` twice the default
 Pioneer-like errors; ``--sonar-noise`` is the range noise as a fraction of the range (0.01);
-the report says what was changed, and ``roomgraph compare`` weighs it against a run of the
-defaults.
+``--open-ends`` takes the stretches of a space's walls its beams looked through for ways on
+(:attr:`core.explorer.ExploreOptions.open_ends`); the report says what was changed, and
+``roomgraph compare`` weighs it against a run of the defaults.
 """
 
 from __future__ import annotations
@@ -98,6 +99,8 @@ def settings_from(args: argparse.Namespace) -> dict[str, Any]:
         settings["pose_correction"] = False
     if args.no_anchors:
         settings["anchors"] = False
+    if args.open_ends:
+        settings["open_ends"] = True
     try:
         check_settings(settings)
     except ValueError as exc:
@@ -241,6 +244,11 @@ def add_eval_parser(
         "--no-pose-correction", action="store_true", help="odometry only, no correction"
     )
     ablation.add_argument("--no-anchors", action="store_true", help="place spaces by odometry")
+    ablation.add_argument(
+        "--open-ends",
+        action="store_true",
+        help="take the stretches of a space's walls its sonar looked through for ways on",
+    )
 
     def handler(args: argparse.Namespace) -> int:
         try:

@@ -258,6 +258,10 @@ class SessionIn(Wire):
     seed: int = Field(default=0, ge=0, le=2**63 - 1)
     anchors: bool = Field(default=True, description="anchor each new space at its entry passage")
     pose_correction: bool = Field(default=True, description="correct the pose against known walls")
+    open_ends: bool = Field(
+        default=False,
+        description="take the stretches of a space's walls its sonar looked through for ways on",
+    )
     sonar_noise: float | None = Field(default=None, ge=0, le=0.5, description="range noise, σ/r")
     multipath: float | None = Field(
         default=None, ge=0, le=1, description="phantom-echo probability"

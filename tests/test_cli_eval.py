@@ -146,6 +146,16 @@ def test_eval_runs_an_ablation_on_the_seeds_asked(
     assert capsys.readouterr().err.splitlines()[0].startswith("[1/2] empty_room seed 7: ok")
 
 
+def test_eval_with_open_ends_says_so(tmp_path: Path) -> None:
+    out = tmp_path / "open"
+    argv = ["eval", "empty_room", "--seeds", "1", "--workers", "1", "--open-ends"]
+    assert main([*argv, "--out", str(out)]) == 0
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["settings"] == {"open_ends": True}
+    assert doc["runs"][0]["status"] == "ok"
+    assert "open_ends" in (out / "report.md").read_text()
+
+
 def test_roomgraph_main_runs_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """The real console script, once ``server.cli`` registers the subcommand."""
     from server.cli import main as roomgraph

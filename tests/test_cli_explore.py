@@ -35,6 +35,14 @@ def test_explore_to_stdout_without_correction(capsys: pytest.CaptureFixture[str]
     assert main(["explore", "empty_room", "--no-pose-correction", "--no-anchors"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["options"]["pose_correction"] is False and data["options"]["anchors"] is False
+    assert data["options"]["open_ends"] is False
+
+
+def test_explore_with_open_ends(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["explore", "empty_room", "--open-ends"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["options"]["open_ends"] is True
+    assert len(data["rooms"]) == 1  # a closed room: its beams looked through no wall
 
 
 @pytest.mark.parametrize(

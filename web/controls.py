@@ -100,6 +100,7 @@ class Controls:
     seed: viser.GuiNumberHandle[int]
     anchors: viser.GuiCheckboxHandle
     pose_correction: viser.GuiCheckboxHandle
+    open_ends: viser.GuiCheckboxHandle
     sonar_noise: viser.GuiSliderHandle[float]
     multipath: viser.GuiSliderHandle[float]
     odometry_noise: viser.GuiSliderHandle[float]
@@ -120,6 +121,7 @@ class Controls:
             "seed": int(self.seed.value),
             "anchors": bool(self.anchors.value),
             "pose_correction": bool(self.pose_correction.value),
+            "open_ends": bool(self.open_ends.value),
             "sonar_noise": float(self.sonar_noise.value),
             "multipath": float(self.multipath.value),
             "odometry_noise": float(self.odometry_noise.value),
@@ -220,6 +222,7 @@ def build(viewer: Viewer) -> Controls:
             seed = gui.add_number("seed", 0, min=0, max=2**31 - 1, step=1)
             anchors = gui.add_checkbox("anchors", True)
             pose_correction = gui.add_checkbox("pose correction", True)
+            open_ends = gui.add_checkbox("open ends", False)
             sonar_noise = gui.add_slider("sonar noise σ/r", 0.0, 0.1, 0.005, 0.01)
             multipath = gui.add_slider("multipath", 0.0, 1.0, 0.05, 0.3)
             odometry_noise = gui.add_slider("odometry noise ×", 0.0, 3.0, 0.1, 1.0)
@@ -256,6 +259,7 @@ def build(viewer: Viewer) -> Controls:
         seed=seed,
         anchors=anchors,
         pose_correction=pose_correction,
+        open_ends=open_ends,
         sonar_noise=sonar_noise,
         multipath=multipath,
         odometry_noise=odometry_noise,

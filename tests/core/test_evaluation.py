@@ -420,6 +420,24 @@ def test_a_wall_loop_that_strays_out_of_its_space_comes_back_for_the_walls_left(
     assert row["room_precision"] >= 0.9
 
 
+def test_with_open_ends_the_rest_of_a_corridor_the_fit_closed_across_is_explored(
+    ipa: Path,
+) -> None:
+    # office_f seed 0 with a perfect pose (no odometry error, no correction, no anchors):
+    # the corridor south of the start room is entered by a door where it turns, and its
+    # rectangle is fitted 2.45 m long, closed across the 33 m leg that runs on out of the
+    # sonars' reach. Its wall loop never drives along that end, and the fit's far wall has
+    # no opening: measured, 12 of the 26 true rooms are matched. The beams fired in it
+    # looked through that wall; with open ends it is a way on, and every room is reached.
+    perfect = {"odometry_noise": 0.0, "pose_correction": False, "anchors": False}
+    world = str(ipa / "office_f.yaml")
+    closed = run_one(world, 0, settings=perfect)["row"]
+    opened = run_one(world, 0, settings={**perfect, "open_ends": True})["row"]
+    assert closed["truth_rooms"] == opened["truth_rooms"] == 26
+    assert closed["rooms_matched"] <= 14
+    assert opened["rooms_matched"] >= 24 and opened["room_precision"] >= 0.9
+
+
 def test_a_first_rectangle_beside_the_robot_is_looked_past(ipa: Path) -> None:
     # office_h's start room is 11.7 m square: from its middle the sonars (5 m) see no wall.
     # On seed 18 the first sweep saw nothing, the robot moved 2 m and the next sweep saw one

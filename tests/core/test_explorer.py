@@ -118,6 +118,7 @@ def test_snapshot_is_json_and_says_where_everything_is() -> None:
     [
         ("seed", -1, "seed must be"),
         ("anchors", "yes", "anchors must be"),
+        ("open_ends", 1, "open_ends must be true or false"),
         ("sonar_noise", 0.9, "sonar_noise must be in"),
         ("max_events", 0, "max_events must be"),
         ("cell", float("nan"), "cell must be in"),

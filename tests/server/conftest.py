@@ -25,6 +25,7 @@ FAKE_DEFAULTS: dict[str, Any] = {
     "seed": 0,
     "anchors": True,
     "pose_correction": True,
+    "open_ends": False,
     "sonar_noise": 0.01,
     "multipath": 0.3,
     "odometry_noise": 1.0,

@@ -40,6 +40,7 @@ def test_create_answers_with_id_and_state(client: TestClient) -> None:
     assert state["plan"] == "paper_floor"
     assert state["status"] == "paused" and state["next_seq"] == 0
     assert state["options"]["seed"] == 7 and state["options"]["anchors"] is False
+    assert state["options"]["open_ends"] is False
     assert state["snapshot"]["phase"] == "start"
     assert client.get(f"/sessions/{state['id']}").json()["id"] == state["id"]
     assert [s["id"] for s in client.get("/sessions").json()] == [state["id"]]
@@ -63,7 +64,14 @@ def test_create_refuses_bad_plans_and_options(client: TestClient) -> None:
     invalid = client.post("/sessions", json={"plan": plan})
     assert invalid.status_code == 422
     assert invalid.json()["detail"][0]["loc"] == ["body", "plan", "start"]
-    for bad in ({"seed": -1}, {"sonar_noise": 2.0}, {"wheels": 3}, {"anchors": "maybe"}):
+    bad_bodies = (
+        {"seed": -1},
+        {"sonar_noise": 2.0},
+        {"wheels": 3},
+        {"anchors": "maybe"},
+        {"open_ends": "maybe"},
+    )
+    for bad in bad_bodies:
         response = client.post("/sessions", json={"plan": "empty_room", **bad})
         assert response.status_code == 422, bad
 
