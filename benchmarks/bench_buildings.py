@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from core.evaluation import Report, RunResult, evaluate
+from server.eval_cli import settings_from
 
 ROOT = Path(__file__).resolve().parents[1]
 IPA = ROOT.parent / "shared" / "data" / "ipa"
@@ -220,15 +221,11 @@ def main() -> int:
     )
     parser.add_argument("--first-seed", type=int, default=0, metavar="S", help="seeds S…S+N-1 (0)")
     args = parser.parse_args()
-    settings: dict[str, float | bool] = {}
-    if args.odometry_noise is not None:
-        settings["odometry_noise"] = args.odometry_noise
-    if args.no_pose_correction:
-        settings["pose_correction"] = False
-    if args.no_anchors:
-        settings["anchors"] = False
-    if args.open_ends:
-        settings["open_ends"] = True
+    try:
+        settings = settings_from(args)
+    except ValueError as exc:
+        print(exc, file=sys.stderr)
+        return 2
     if not IPA.is_dir():
         print(f"no ipa data at {IPA}: the benchmark needs ../shared/data", file=sys.stderr)
         return 1

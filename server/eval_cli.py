@@ -93,7 +93,7 @@ def settings_from(args: argparse.Namespace) -> dict[str, Any]:
     settings: dict[str, Any] = {
         name: float(getattr(args, name))
         for name in _SETTING_FLAGS
-        if getattr(args, name) is not None
+        if getattr(args, name, None) is not None
     }
     if args.no_pose_correction:
         settings["pose_correction"] = False
