@@ -22,6 +22,7 @@ EventKind = Literal[
     "passage_found",  # a passage was found on a wall of the current space
     "pose_corrected",  # the pose was recomputed against the space's walls
     "phase",  # the exploration entered a new phase (scan, follow walls, traverse, …)
+    "room_merged",  # a space was found to be one mapped before, and taken for it
     "done",  # nothing left to explore
 ]
 
@@ -32,6 +33,7 @@ EVENT_KINDS: tuple[EventKind, ...] = (
     "passage_found",
     "pose_corrected",
     "phase",
+    "room_merged",
     "done",
 )
 

@@ -57,10 +57,13 @@ reach, that the fit closed across) is a way on too, tried after the corner openi
 aside; the space beyond is not anchored to it (no door is there). Once nothing is left to
 explore, the map is relaxed
 (:func:`core.mapper.relax`: rooms side by side share a wall, whatever chains of doors placed
-them) and the robot moved with the space it is in. The first space is explored before the
-distance scale is learned: where it is longer than the sonar reaches, its length may be the
-wheels' reading, and it is rescaled by the learned scale if the map then agrees with itself
-better (:meth:`Explorer._rescaled_root`). A sweep's run of readings at one depth is taken
+them) and the robot moved with the space it is in; then a space that spaces mapped before it
+cover for the most part (a robot lost, or back where it was, fitted one of them again) is
+taken for the one it overlaps most (:meth:`Explorer._merge_duplicates`). The first space is
+explored before the distance scale is learned: where it is longer than the sonar reaches,
+its length may be the wheels' reading, and it is rescaled by the learned scale if the map
+then agrees with itself better (:meth:`Explorer._rescaled_root`). A sweep's run of readings
+at one depth is taken
 for a wall seen square on only if the beams along that wall's normal do not see through it:
 a door jamb's edge echoes at one depth too (:meth:`Explorer._sweep_shift`). The first sweep,
 at the start, reads the range to the edges of the first space's doors as well: a start
@@ -275,6 +278,9 @@ WALL_FOLLOWING = "wall following"
 #: every turn's and every metre's drift since the last space (10-30° at the default odometry
 #: errors), which the anchored map's parallel axes take out.
 AXES_SPAN_DEG = (3.0, 10.0)
+#: Share of a space's area that spaces mapped before it must cover for it to be taken for
+#: one of them at the end of a run (Explorer._merge_duplicates).
+DUPLICATE_SHARE = 0.3
 #: How near where the first space's rectangle puts it the first sweep must read a wall to
 #: place the start [m], with pose correction and without it.
 START_WALL_TOLERANCE = (0.5, 1.0)
@@ -663,6 +669,9 @@ class Explorer:
             "last_resort_passages": 0,
             # Stretches of a space's walls its beams looked through, taken for passages.
             "open_stretches": 0,
+            # Spaces found at the end to lie mostly inside spaces mapped before them, and
+            # taken for those.
+            "spaces_merged": 0,
         }
         self._frame = Pose2.identity()  # the first space's frame in the mapper's frame
         self._from_mapper = self._frame.inverse()  # mapper frame -> map frame
@@ -2894,6 +2903,7 @@ class Explorer:
                 yield from self._explore_queue()
         if self.options.anchors:
             yield from self._relax()
+        yield from self._merge_duplicates()
         self.phase = "done"
         yield self._event(
             "done",
@@ -2904,6 +2914,27 @@ class Explorer:
             },
         )
         self.reason = "explored"
+
+    def _merge_duplicates(self) -> Iterator[Event]:
+        """Take every space that spaces mapped before it cover for the most part
+        (:data:`DUPLICATE_SHARE`) for the one of them it overlaps most: spaces do not
+        overlap, and such a fit is a space seen again by a robot lost or back where it was
+        (:meth:`~core.mapper.HybridMap.covering`). Its passages move onto that space's
+        walls where they are; those that then join the space to itself go."""
+        for space in self.map.spaces[1:]:
+            into = self.map.covering(space.id, DUPLICATE_SHARE)
+            if into is None:
+                continue
+            before = {p.id: p for p in self.map.passages}
+            self.map, gone = self.map.merged(space.id, into)
+            self.counters["spaces_merged"] += 1
+            if self.current == space.id:
+                self.current = into
+            data = {"room": space.id, "into": into, "passages_removed": list(gone)}
+            yield self._event("room_merged", data)
+            for p in self.map.passages:
+                if before[p.id] != p:
+                    yield self._event("passage_found", {"passage": self._passage_dict(p.id)})
 
     def _loop_again(self, space: Space) -> Generator[Event, None, bool]:
         """Drive the walls of ``space`` (the first space, every way out of it given up)

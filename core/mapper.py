@@ -24,6 +24,7 @@ import numpy.typing as npt
 
 from core.geometry import Pose2
 from core.hough import RectangleFit
+from core.metrics import clip_polygon, polygon_area, rectangle_polygon
 
 WALLS = ("right", "top", "left", "bottom")
 
@@ -250,6 +251,11 @@ class Passage:
         }
 
 
+def _polygon_of(space: Space) -> npt.NDArray[np.float64]:
+    """``space``'s rectangle as a counter-clockwise polygon in the map frame."""
+    return rectangle_polygon(space.x, space.y, space.width, space.height, space.theta)
+
+
 def place_passage(
     space: Space, passage_id: int, wall: str, offset: float, width: float, traversable: bool
 ) -> Passage:
@@ -309,6 +315,46 @@ class HybridMap:
         """The map with ``passage`` added or replaced (by id)."""
         others = tuple(p for p in self.passages if p.id != passage.id)
         return replace(self, passages=tuple(sorted((*others, passage), key=lambda p: p.id)))
+
+    def covering(self, space_id: int, share: float) -> int | None:
+        """The space mapped before ``space_id`` that overlaps it most, when the spaces
+        mapped before it cover at least ``share`` of its area together; else None.
+
+        Spaces of a map are disjoint: a fit that lies mostly inside spaces already mapped
+        is one of them seen again (a robot lost, or back where it was), not a new space.
+        """
+        space = self.space(space_id)
+        area = space.width * space.height
+        own = _polygon_of(space)
+        overlaps: dict[int, float] = {}
+        for other in self.spaces:
+            if other.id < space_id:
+                clipped = clip_polygon(own, _polygon_of(other))
+                if len(clipped) >= 3:
+                    overlaps[other.id] = polygon_area(clipped)
+        if area <= 0 or not overlaps or sum(overlaps.values()) < share * area:
+            return None
+        return max(overlaps, key=lambda k: overlaps[k])
+
+    def merged(self, space_id: int, into: int) -> tuple[HybridMap, tuple[int, ...]]:
+        """The map with space ``space_id`` taken for space ``into``: the space gone, its
+        passages on ``into``'s nearest wall where they are, and the passages that then
+        join ``into`` to itself gone too. Returns the map and the ids of those passages."""
+        target = self.space(into)
+        kept: list[Passage] = []
+        gone: list[int] = []
+        for p in self.passages:
+            origin = into if p.origin == space_id else p.origin
+            dest = into if p.dest == space_id else p.dest
+            if origin == dest:
+                gone.append(p.id)
+                continue
+            if origin != p.origin:
+                wall, offset, _ = target.nearest_wall(p.xy)
+                p = replace(p, origin=origin, wall=wall, offset=offset)
+            kept.append(replace(p, dest=dest))
+        spaces = tuple(s for s in self.spaces if s.id != space_id)
+        return HybridMap(spaces, tuple(kept)), tuple(gone)
 
     @cached_property
     def _rectangles(self) -> npt.NDArray[np.float64]:

@@ -361,6 +361,22 @@ class ViewState:
         self.dirty |= {"passages", "graph"}
         return False
 
+    def _on_merged(self, data: dict[str, Any]) -> bool:
+        """A space taken for one mapped before it: gone, with the passages it joined to
+        that one (the others come again as ``passage_found``)."""
+        room = data.get("room")
+        if not isinstance(room, int):
+            return False
+        self.rooms.pop(room, None)
+        self.final_rooms.discard(room)
+        for pid in data.get("passages_removed") or ():
+            if isinstance(pid, int):
+                self.passages.pop(pid, None)
+        self._count()
+        self._score_due = True
+        self.dirty |= {"rooms", "passages", "graph"}
+        return False
+
     def _on_correction(self, data: dict[str, Any]) -> bool:
         after = _pose(data.get("after"))
         if after is not None:
@@ -436,5 +452,6 @@ _HANDLERS = {
     "passage_found": ViewState._on_passage,
     "pose_corrected": ViewState._on_correction,
     "phase": ViewState._on_phase,
+    "room_merged": ViewState._on_merged,
     "done": ViewState._on_done,
 }

@@ -438,6 +438,17 @@ def test_with_open_ends_the_rest_of_a_corridor_the_fit_closed_across_is_explored
     assert opened["rooms_matched"] >= 24 and opened["room_precision"] >= 0.9
 
 
+def test_spaces_fitted_again_over_spaces_mapped_before_are_taken_for_them(ipa: Path) -> None:
+    # lab_intel seed 2: the robot, lost in the ring corridor, fits two spaces that lie for
+    # the most part inside spaces it mapped before. At the end each is taken for the one it
+    # overlaps most (measured: 8 map rooms become 6, the same 3 true rooms matched, room
+    # precision 0.50 → 0.75).
+    ex, row = _explored_and_scored(ipa / "lab_intel.yaml", 2)
+    assert ex.counters["spaces_merged"] == 2 and len(ex.map.spaces) == 6
+    assert all(ex.map.covering(s.id, 0.3) is None for s in ex.map.spaces)
+    assert row["rooms_matched"] == 3 and row["room_precision"] >= 0.7
+
+
 def test_a_first_rectangle_beside_the_robot_is_looked_past(ipa: Path) -> None:
     # office_h's start room is 11.7 m square: from its middle the sonars (5 m) see no wall.
     # On seed 18 the first sweep saw nothing, the robot moved 2 m and the next sweep saw one

@@ -245,6 +245,39 @@ def test_anchoring_puts_the_passage_in_one_place() -> None:
     assert (fixed.x, fixed.y) == pytest.approx((1.5, 3.6))
 
 
+def test_a_space_mostly_inside_spaces_mapped_before_is_one_of_them() -> None:
+    corridor = Space(0, 0.0, 0.0, 0.0, 12.0, 2.0)
+    office = Space(1, 0.0, 3.1, 0.0, 4.0, 4.0)
+    # A third fit, the office seen again 0.6 m off: 3.4 × 4 of its 16 m² lie in the
+    # office, none in the corridor.
+    seen_again = Space(2, 0.6, 3.1, 0.0, 4.0, 4.0)
+    beside = Space(3, 8.0, 3.1, 0.0, 3.9, 4.0)  # the next office: touches nothing mapped
+    door = Passage(0, 0, 1, "top", 0.0, 0.9, 0.0, 1.0)
+    again = Passage(1, 0, 2, "top", 0.6, 0.9, 0.6, 1.0)  # its entry: the office's door again
+    onward = Passage(2, 2, None, "right", 0.0, 0.9, 2.6, 3.1)  # a door seen in its wall
+    hybrid = HybridMap((corridor, office, seen_again, beside), (door, again, onward))
+    assert hybrid.covering(2, 0.3) == 1
+    assert hybrid.covering(2, 0.9) is None  # 85 % covered
+    assert hybrid.covering(3, 0.3) is None and hybrid.covering(1, 0.3) is None
+    merged, gone = hybrid.merged(2, into=1)
+    assert [s.id for s in merged.spaces] == [0, 1, 3]
+    # The corridor's door into it now leads into the office; the door seen in its right
+    # wall stands where it was, on the office's right wall, 0.6 m out.
+    assert gone == ()
+    assert merged.passage(1).dest == 1
+    moved = merged.passage(2)
+    assert moved.origin == 1 and moved.wall == "right" and (moved.x, moved.y) == (2.6, 3.1)
+    assert moved.offset == pytest.approx(0.0)
+
+
+def test_a_passage_between_a_space_and_the_one_it_is_taken_for_goes() -> None:
+    office = Space(0, 0.0, 0.0, 0.0, 4.0, 4.0)
+    again = Space(1, 0.2, 0.1, 0.0, 4.0, 4.0)
+    inner = Passage(0, 0, 1, "top", 0.0, 0.9, 0.0, 2.0)
+    merged, gone = HybridMap((office, again), (inner,)).merged(1, into=0)
+    assert gone == (0,) and merged.passages == () and len(merged.spaces) == 1
+
+
 def _three_offices(turn: float, drift: float) -> tuple[HybridMap, dict[int, float]]:
     """A 12 × 2 m corridor and three 3.9 m offices above it, 0.1 m apart, each entered by a
     door in the corridor's top wall; the middle office anchored ``drift`` m to the right.

@@ -109,6 +109,20 @@ def test_the_first_final_room_asks_for_the_map_frame() -> None:
     assert not state.apply_event(event(2, "room_fitted", room=room(1, 1, 3.6, 6, 4), final=True))
 
 
+def test_a_merged_room_goes_with_the_passages_it_joined() -> None:
+    state = fresh()
+    state.apply_event(event(0, "room_fitted", room=room(0, 0, 0, 8, 3), final=True))
+    state.apply_event(event(1, "room_fitted", room=room(1, 0.3, 0.2, 7, 3), final=True))
+    state.apply_event(event(2, "passage_found", passage=passage(0, 0, 1, "top", 0.0, 1.5)))
+    state.apply_event(event(3, "passage_found", passage=passage(1, 1, None, "left", -3.2, 0.2)))
+    state.dirty.clear()
+    merged = {"room": 1, "into": 0, "passages_removed": [0]}
+    assert not state.apply_event(event(4, "room_merged", **merged))
+    assert set(state.rooms) == {0} and state.final_rooms == {0}
+    assert set(state.passages) == {1}
+    assert {"rooms", "passages", "graph"} <= state.dirty
+
+
 def test_a_room_event_that_carries_the_map_frame_needs_no_fetch() -> None:
     state = fresh()
     data = {"room": room(0, 0, 0, 8, 3), "final": True, "map_to_world": pose(0.5, 0.0, 0.1)}
