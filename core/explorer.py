@@ -5,69 +5,66 @@ then a loop along the walls that finds the passages and corrects its pose), goes
 unexplored passage, explores the space behind it, and so on, breadth first, until no passage
 is left. :class:`Explorer` runs this one :class:`~core.events.Event` at a time.
 
-The pose is corrected (when pose correction is on) against the rectangle of the space the
-robot is in: the heading from the drift of a side range along a wall (wall following, and
-any straight leg beside a wall), the position by proportion from one ring firing (a fix that
-would jump more than :data:`MAX_POSITION_FIX` is refused), the heading, the position along a
-wall and the distance from it at a mapped door found again with the side sonar (however far
-the pose is off across that wall, up to :data:`MAX_DOOR_WALL_FIX`), after every try at a
-door failed the heading and the position from a sweep (:meth:`Explorer._relocalise`). With
-anchors (pose correction on or off), every space shares the first one's axes, as the paper's
-floors do: the heading is corrected by how far a new space's first rectangle, fitted from
-one spot, is turned off them, and a space's final rectangle is turned onto them, and the
-robot's pose with it (left a degree or two off, the doors placed along a long wall were off
-by tenths of a metre, and so was every room behind them). With pose correction, the
-odometry's distance scale is learned from the position fixes (:meth:`Explorer._learn_scale`)
-and every later distance scaled by it. A space's final rectangle has no side the sonar saw
-through, nor one with a wall close behind it (furniture standing before a wall:
-:meth:`Explorer._fit_enclosing`). With anchors, a new space is placed so that the door it
-was entered by has one place from both sides; from inside, that place is the mean of where
-the wall following saw the door's opening and where the first rectangle, fitted a step past
-the door, put it (:func:`_carried_offset`). Passages are the openings the side sonar sees in
-the wall followed, and doors flush with a corner, which it does not: one the side runs into,
-seen through by the front sonar (:meth:`Explorer._door_ahead`; a side driven along no wall,
-across an open end the fit closed, backs out of that door's mouth), and one the corner the
-side stops at cuts short (:func:`_cut_at_corner`). An opening wider than a door that runs on
-into a corner (a corridor leaving there, or a wall out of sight) is a passage only in a
-space with no other way on; elsewhere it is set aside, and tried once every passage has
-been, where it leads out of every space mapped by then. A try at a door that reached none of
-its approaches (the robot wedged against something it believes far off) is not the door's
-fault: the robot drives out the way a sweep reads farthest, fixes its pose, and tries the
-door again later (:meth:`Explorer._escape`). A first space left with no way on (no door, no
-open side, no corridor leaving at a corner, where the exploration would end) takes an
+The pose is corrected (when pose correction is on) against the rectangle of the space the robot
+is in: the heading from the drift of a side range along a wall (wall following, and any
+straight leg beside a wall), the position by proportion from one ring firing (a fix that would
+jump more than :data:`MAX_POSITION_FIX` is refused), the heading, the position along a wall and
+the distance from it at a mapped door found again with the side sonar (however far the pose is
+off across that wall, up to :data:`MAX_DOOR_WALL_FIX`), after every try at a door failed the
+heading and the position from a sweep (:meth:`Explorer._relocalise`). With anchors (pose
+correction on or off), every space shares the first one's axes, as the paper's floors do: the
+heading is corrected by how far a new space's first rectangle, fitted from one spot, is turned
+off them, and a space's final rectangle is turned onto them, and the robot's pose with it (left
+a degree or two off, the doors placed along a long wall were off by tenths of a metre, and so
+was every room behind them). With pose correction, the odometry's distance scale is learned
+from the position fixes (:meth:`Explorer._learn_scale`) and every later distance scaled by it.
+A space's final rectangle has no side the sonar saw through, nor one with a wall close behind
+it (furniture standing before a wall: :meth:`Explorer._fit_enclosing`). With anchors, a new
+space is placed so that the door it was entered by has one place from both sides; from inside,
+that place is the mean of where the wall following saw the door's opening and where the first
+rectangle, fitted a step past the door, put it (:func:`_carried_offset`). Passages are the
+openings the side sonar sees in the wall followed, and doors flush with a corner, which it does
+not: one the side runs into, seen through by the front sonar (:meth:`Explorer._door_ahead`; a
+side driven along no wall, across an open end the fit closed, backs out of that door's mouth),
+and one the corner the side stops at cuts short (:func:`_cut_at_corner`). An opening wider than
+a door that runs on into a corner (a corridor leaving there, or a wall out of sight) is a
+passage only in a space with no other way on; elsewhere it is set aside, and tried once every
+passage has been, where it leads out of every space mapped by then. A try at a door that
+reached none of its approaches (the robot wedged against something it believes far off) is not
+the door's fault: the robot drives out the way a sweep reads farthest, fixes its pose, and
+tries the door again later (:meth:`Explorer._escape`). A first space left with no way on (no
+door, no open side, no corridor leaving at a corner, where the exploration would end) takes an
 opening the wall following saw outside its final rectangle for one, through the side it lies
-beyond (:meth:`Explorer._way_out`): the space is no rectangle, and the fit took part of it
-for the whole. In every other space, a door-wide such opening beyond a corridor's end (a
-door in an end wall the rectangle stops short of) is tried last of all, once the corner
-openings set aside have been, where it leads out of every space mapped by then and onto no
-passage; it joins the map only once the robot is through it, and the space behind is not
-anchored to it (it stands on the wall, the door beyond it), nor to a first space's way out.
-A first space's final rectangle that leaves out the spot the space was first swept from (the
-loop drove on out of a door flush with a corner, along the wall beyond, and the refit took
-the space out there) gives way to the rectangle the loop began with, and the opening the
-loop drove out through is a passage (:meth:`Explorer._exit_opening`). A run about to end in
-its first space, every way out of it given up, drives that space's walls once more from a
-pose a sweep fixed, and tries the doors given up again from the pose the loop fixed
-(:meth:`Explorer._loop_again`). A wall loop that strays out of its space's refitted
-rectangle comes back to the start of its next side and goes on, until every wall has been
-driven along. With open ends (:attr:`ExploreOptions.open_ends`), a stretch of a space's final
-rectangle that the beams fired in it looked through and nowhere echoed at
-(:func:`core.frontiers.open_stretches`: the rest of a corridor or hall, out of the sonars'
-reach, that the fit closed across) is a way on too, tried after the corner openings set
+beyond (:meth:`Explorer._way_out`): the space is no rectangle, and the fit took part of it for
+the whole. In every other space, a door-wide such opening beyond a corridor's end (a door in an
+end wall the rectangle stops short of) is tried last of all, once the corner openings set aside
+have been, where it leads out of every space mapped by then and onto no passage; it joins the
+map only once the robot is through it, and the space behind is not anchored to it (it stands on
+the wall, the door beyond it), nor to a first space's way out. A first space's final rectangle
+that leaves out the spot the space was first swept from (the loop drove on out of a door flush
+with a corner, along the wall beyond, and the refit took the space out there) gives way to the
+rectangle the loop began with, and the opening the loop drove out through is a passage
+(:meth:`Explorer._exit_opening`). A run about to end in its first space, every way out of it
+given up, drives that space's walls once more from a pose a sweep fixed, and tries the doors
+given up again from the pose the loop fixed (:meth:`Explorer._loop_again`). A wall loop that
+strays out of its space's refitted rectangle comes back to the start of its next side and goes
+on, until every wall has been driven along. With open ends (:attr:`ExploreOptions.open_ends`),
+a stretch of a space's final rectangle that the beams fired in it looked through and nowhere
+echoed at (:func:`core.frontiers.open_stretches`: the rest of a corridor or hall, out of the
+sonars' reach, that the fit closed across) is a way on too, tried after the corner openings set
 aside; the space beyond is not anchored to it (no door is there). Once nothing is left to
-explore, the map is relaxed
-(:func:`core.mapper.relax`: rooms side by side share a wall, whatever chains of doors placed
-them) and the robot moved with the space it is in; then a space that spaces mapped before it
-cover for the most part (a robot lost, or back where it was, fitted one of them again) is
-taken for the one it overlaps most (:meth:`Explorer._merge_duplicates`). The first space is
-explored before the distance scale is learned: where it is longer than the sonar reaches,
-its length may be the wheels' reading, and it is rescaled by the learned scale if the map
-then agrees with itself better (:meth:`Explorer._rescaled_root`). A sweep's run of readings
-at one depth is taken
-for a wall seen square on only if the beams along that wall's normal do not see through it:
-a door jamb's edge echoes at one depth too (:meth:`Explorer._sweep_shift`). The first sweep,
-at the start, reads the range to the edges of the first space's doors as well: a start
-facing a door sees no wall there, only the jambs (:meth:`Explorer._register_start`).
+explore, the map is relaxed (:func:`core.mapper.relax`: rooms side by side share a wall,
+whatever chains of doors placed them) and the robot moved with the space it is in; then a space
+that spaces mapped before it cover for the most part (a robot lost, or back where it was,
+fitted one of them again) is taken for the one it overlaps most
+(:meth:`Explorer._merge_duplicates`). The first space is explored before the distance scale is
+learned: where it is longer than the sonar reaches, its length may be the wheels' reading, and
+it is rescaled by the learned scale if the map then agrees with itself better
+(:meth:`Explorer._rescaled_root`). A sweep's run of readings at one depth is taken for a wall
+seen square on only if the beams along that wall's normal do not see through it: a door jamb's
+edge echoes at one depth too (:meth:`Explorer._sweep_shift`). The first sweep, at the start,
+reads the range to the edges of the first space's doors as well: a start facing a door sees no
+wall there, only the jambs (:meth:`Explorer._register_start`).
 
 What the robot knows and what the simulator knows are kept apart: the mapper sees only
 odometry and sonar ranges; the true pose (``world``) is used to simulate them, to keep the
